@@ -1,0 +1,53 @@
+"""Patina: real-world appearance for photographs.
+
+The four methods of Y. Endo's 2017 thesis as plain functions over float32
+H x W x C arrays in [0, 1]; thin GIMP and Krita adapters and the ``patina``
+command sit on top.
+
+Light modules are imported at once; the methods (which pull in torch, numba
+and OpenCV) load on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from . import image, inputs, progress, validate
+from .errors import Cancelled, InputError, PatinaError
+from .inputs import Scribbles, parse_polyline, read_mask, read_paths, read_scribbles
+
+__version__ = "0.1.0"
+
+# Public name -> module that defines it, imported on first attribute access.
+_LAZY: dict[str, str] = {}
+
+__all__ = sorted([
+    "Cancelled",
+    "InputError",
+    "PatinaError",
+    "Scribbles",
+    "__version__",
+    "image",
+    "inputs",
+    "parse_polyline",
+    "progress",
+    "read_mask",
+    "read_paths",
+    "read_scribbles",
+    "validate",
+    *_LAZY,
+])
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'patina' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

@@ -1,0 +1,45 @@
+"""Helpers shared by the subcommands: argument types, output checks, progress."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Iterable
+
+from ..errors import InputError
+from ..image import check_output_path
+
+__all__ = ["check_outputs", "hex_color", "progress_bar"]
+
+
+def check_outputs(outputs: Iterable[str | os.PathLike | None],
+                  inputs: Iterable[str | os.PathLike | None], **kwargs) -> None:
+    """Before any work: each output can be written and is none of the inputs."""
+    sources = [p for p in inputs if p is not None]
+    targets = [p for p in outputs if p is not None]
+    if len({os.path.realpath(p) for p in targets}) != len(targets):
+        raise InputError("--out", "distinct output files", [str(p) for p in targets])
+    for path in targets:
+        check_output_path(path, inputs=sources, **kwargs)
+
+
+def hex_color(text: str) -> tuple[float, float, float]:
+    """argparse type: ``#rrggbb`` or ``rrggbb`` -> RGB in [0, 1]."""
+    value = text.strip().lstrip("#")
+    if len(value) == 3:
+        value = "".join(c * 2 for c in value)
+    try:
+        if len(value) != 6:
+            raise ValueError
+        rgb = tuple(int(value[i: i + 2], 16) / 255.0 for i in (0, 2, 4))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a hex colour like #6b5a40, got {text!r}") \
+            from None
+    return rgb
+
+
+def progress_bar(args: argparse.Namespace, description: str):
+    """The CLI's progress callback: a tqdm bar on stderr (hidden with --quiet or no tty)."""
+    from ..progress import tqdm_progress
+
+    return tqdm_progress(description, disable=True if getattr(args, "quiet", False) else None)

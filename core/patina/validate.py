@@ -1,0 +1,175 @@
+"""Input checks shared by every public function.
+
+Each helper raises :class:`patina.InputError` naming the argument, what was
+expected and what was given, and never modifies the caller's array: the
+array helpers return a new float32 array.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Iterable
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "as_image",
+    "as_mask",
+    "check_choice",
+    "check_number",
+    "check_seed",
+    "join_alpha",
+    "split_alpha",
+]
+
+
+def _as_float_array(value: object, name: str) -> np.ndarray:
+    """Convert ``value`` to a new float32 array, scaling integer images to [0, 1]."""
+    if isinstance(value, np.ndarray):
+        array = value
+    else:
+        try:
+            array = np.asarray(value)
+        except (TypeError, ValueError) as err:
+            raise InputError(name, "an array", value, str(err)) from None
+    if array.dtype == bool:
+        return array.astype(np.float32)
+    if np.issubdtype(array.dtype, np.integer):
+        info = np.iinfo(array.dtype)
+        if array.size and (array.min() < 0):
+            raise InputError(name, "non-negative integer pixel values", array)
+        scale = 255.0 if info.max <= 255 else 65535.0 if info.max <= 65535 else None
+        if scale is None or (array.size and array.max() > scale):
+            raise InputError(name, "8- or 16-bit integer pixel values", array)
+        return (array.astype(np.float32) / np.float32(scale)).astype(np.float32)
+    if np.issubdtype(array.dtype, np.floating):
+        out = np.array(array, dtype=np.float32, copy=True)
+        if not np.all(np.isfinite(out)):
+            raise InputError(name, "finite values", array, "it contains NaN or infinity")
+        return out
+    raise InputError(name, "a numeric array", array)
+
+
+def as_image(
+    image: object,
+    name: str = "image",
+    *,
+    channels: Iterable[int] = (1, 3, 4),
+    min_size: int = 1,
+) -> np.ndarray:
+    """Return ``image`` as a new float32 H x W x C array in [0, 1].
+
+    Parameters
+    ----------
+    image : array_like, shape (H, W) or (H, W, C)
+        Integer images are scaled from 8 or 16 bits; float images must be
+        finite and in [0, 1] (values within 1e-4 outside are clipped).
+    name : str
+        The argument's name, for error messages.
+    channels : iterable of int
+        Accepted channel counts.
+    min_size : int
+        Smallest accepted height and width.
+
+    Returns
+    -------
+    (H, W, C) ndarray of float32
+        A copy; a 2-D input gets a channel axis of length 1.
+
+    Raises
+    ------
+    InputError
+        Wrong dimensionality or channel count, too small, NaN or infinity,
+        values outside [0, 1].
+    """
+    array = _as_float_array(image, name)
+    if array.ndim == 2:
+        array = array[:, :, None]
+    allowed = tuple(channels)
+    if array.ndim != 3 or array.shape[2] not in allowed:
+        expected = "an H x W or H x W x C image with C in " + "/".join(map(str, allowed))
+        raise InputError(name, expected, image)
+    if array.shape[0] < min_size or array.shape[1] < min_size:
+        raise InputError(name, f"an image of at least {min_size} x {min_size} pixels", image)
+    if array.size and (array.min() < -1e-4 or array.max() > 1 + 1e-4):
+        raise InputError(name, "values in [0, 1]", image,
+                         f"range is [{array.min():.4g}, {array.max():.4g}]")
+    np.clip(array, 0.0, 1.0, out=array)
+    return array
+
+
+def as_mask(mask: object, name: str = "mask", *, shape: tuple[int, int] | None = None) -> np.ndarray:
+    """Return ``mask`` as a new float32 H x W array in [0, 1].
+
+    A 3-D mask with one channel is squeezed. ``shape`` (H, W) must match when given.
+    """
+    array = _as_float_array(mask, name)
+    if array.ndim == 3 and array.shape[2] == 1:
+        array = array[:, :, 0]
+    if array.ndim != 2:
+        raise InputError(name, "an H x W mask", mask)
+    if shape is not None and array.shape != tuple(shape[:2]):
+        raise InputError(name, f"a mask of the image's size {shape[0]} x {shape[1]}", mask,
+                         f"it is {array.shape[0]} x {array.shape[1]}")
+    if array.size and (array.min() < -1e-4 or array.max() > 1 + 1e-4):
+        raise InputError(name, "values in [0, 1]", mask)
+    np.clip(array, 0.0, 1.0, out=array)
+    return array
+
+
+def split_alpha(image: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Split an H x W x C image into its colour channels and alpha (None if C is 1 or 3)."""
+    if image.shape[2] in (2, 4):
+        return image[:, :, :-1], image[:, :, -1:]
+    return image, None
+
+
+def join_alpha(color: np.ndarray, alpha: np.ndarray | None) -> np.ndarray:
+    """Put back the alpha that :func:`split_alpha` took off, untouched."""
+    if alpha is None:
+        return color
+    return np.concatenate([color, alpha.astype(color.dtype, copy=False)], axis=2)
+
+
+def check_number(
+    value: object,
+    name: str,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    integer: bool = False,
+    low_open: bool = False,
+) -> float | int:
+    """Check that ``value`` is a finite number in [low, high] (or (low, high]).
+
+    Returns it as ``int`` when ``integer`` is set, else as ``float``.
+    """
+    kind = "an integer" if integer else "a number"
+    ok_type = isinstance(value, numbers.Integral if integer else numbers.Real)
+    if isinstance(value, bool) or not ok_type or not np.isfinite(float(value)):
+        raise InputError(name, kind, value)
+    number = int(value) if integer else float(value)
+    below = low is not None and (number <= low if low_open else number < low)
+    above = high is not None and number > high
+    if below or above:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        raise InputError(name, f"{kind} in {'(' if low_open else '['}{lo}, {hi}]", value)
+    return number
+
+
+def check_choice(value: object, name: str, choices: Iterable[str]) -> str:
+    """Check that ``value`` is one of ``choices``."""
+    options = tuple(choices)
+    if value not in options:
+        raise InputError(name, "one of " + ", ".join(repr(c) for c in options), value)
+    return str(value)
+
+
+def check_seed(seed: object, name: str = "seed") -> int | None:
+    """Check a ``seed`` argument: None or a non-negative integer."""
+    if seed is None:
+        return None
+    return int(check_number(seed, name, 0, 2**63 - 1, integer=True))
