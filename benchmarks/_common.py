@@ -18,9 +18,11 @@ def machine_info() -> str:
     import torch
 
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
-    return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPU threads, {gpu}; "
-            f"Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-            f"scikit-image {skimage.__version__}, OpenCV {cv2.__version__}, torch {torch.__version__}")
+    cpu = platform.processor() or platform.machine()
+    return (f"{cpu}, {os.cpu_count()} CPU threads, {gpu}; Python {platform.python_version()}, "
+            f"numpy {np.__version__}, scipy {scipy.__version__}, "
+            f"scikit-image {skimage.__version__}, OpenCV {cv2.__version__}, "
+            f"torch {torch.__version__}")
 
 
 def timeit(fn: Callable[[], object], *, repeat: int = 3, warmup: int = 1) -> tuple[float, object]:

@@ -22,7 +22,7 @@ __version__ = "0.1.0"
 # Public name -> module that defines it, imported on first attribute access.
 _LAZY: dict[str, str] = {}
 
-__all__ = sorted([
+__all__ = [
     "Cancelled",
     "InputError",
     "PatinaError",
@@ -36,8 +36,8 @@ __all__ = sorted([
     "read_paths",
     "read_scribbles",
     "validate",
-    *_LAZY,
-])
+]
+__all__ += sorted(_LAZY)
 
 
 def __getattr__(name: str) -> Any:

@@ -55,7 +55,7 @@ class InputError(PatinaError, ValueError):
         super().__init__(message)
 
 
-class Cancelled(PatinaError):  # noqa: N818 - the name users read in the hosts
+class Cancelled(PatinaError):
     """Raised by a progress callback to stop long work; nothing is returned."""
 
 

@@ -22,6 +22,7 @@ __all__ = [
     "lab_to_rgb",
     "linear_to_srgb",
     "load",
+    "load_as",
     "luminance",
     "rgb_to_lab",
     "save",
@@ -64,7 +65,7 @@ def _from_cv2(array: np.ndarray) -> np.ndarray:
 
 def _from_pillow(im) -> np.ndarray:
     """A Pillow image -> float32 H x W x C, keeping grey, colour and alpha apart."""
-    from PIL import Image, ImageOps
+    from PIL import ImageOps
 
     im = ImageOps.exif_transpose(im)
     if im.mode == "P":
@@ -117,10 +118,15 @@ def load(path: PathLike) -> np.ndarray:
     >>> image.load(os.path.join(d, "a.png")).shape
     (2, 3, 3)
     """
-    p = _existing_file(path, "path")
+    return load_as(path, "path")
+
+
+def load_as(path: PathLike, name: str) -> np.ndarray:
+    """:func:`load`, with errors naming the argument ``name`` (for callers' own arguments)."""
+    p = _existing_file(path, name)
     suffix = p.suffix.lower()
     if suffix not in _READABLE:
-        raise InputError("path", "a PNG, JPEG, TIFF or BMP file", str(path))
+        raise InputError(name, "a PNG, JPEG, TIFF or BMP file", str(path))
     if suffix in (".png", ".tif", ".tiff"):
         import cv2
 
@@ -137,7 +143,7 @@ def load(path: PathLike) -> np.ndarray:
             im.load()
             return _from_pillow(im)
     except (UnidentifiedImageError, OSError, SyntaxError) as err:
-        raise InputError("path", "a readable image file", str(path), str(err)) from None
+        raise InputError(name, "a readable image file", str(path), str(err)) from None
 
 
 def _png_is_palette(data: np.ndarray) -> bool:
@@ -157,6 +163,8 @@ def _check_output(path: PathLike, inputs: Iterable[PathLike], overwrite_input: b
             if os.path.realpath(source) == target:
                 raise InputError("path", "an output file that is not one of the inputs", str(path),
                                  "refusing to overwrite an input")
+    if p.is_dir():
+        raise InputError("path", "a file to write, not a folder", str(path))
     if not p.parent.is_dir() and str(p.parent):
         raise InputError("path", "a file in an existing folder", str(path))
     return p

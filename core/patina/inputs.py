@@ -80,7 +80,8 @@ def _parse_transform(text: str | None) -> np.ndarray:
                 m[0, 0], m[1, 1] = v[0], (v[1] if len(v) > 1 else v[0])
             elif kind == "rotate":
                 a = math.radians(v[0])
-                r = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+                r = np.array([[math.cos(a), -math.sin(a), 0],
+                              [math.sin(a), math.cos(a), 0], [0, 0, 1]])
                 if len(v) == 3:
                     t = np.array([[1, 0, v[1]], [0, 1, v[2]], [0, 0, 1]], dtype=float)
                     r = t @ r @ np.linalg.inv(t)
@@ -439,7 +440,7 @@ class Scribbles:
     @property
     def n_labels(self) -> int:
         """Number of labels K."""
-        return int(len(self.colors))
+        return len(self.colors)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -491,10 +492,10 @@ def _default_palette(n: int) -> np.ndarray:
 
 
 def _load_array(source: object, name: str) -> np.ndarray:
-    from .image import load
+    from .image import load_as
 
     if isinstance(source, (str, os.PathLike)):
-        return load(source)
+        return load_as(source, name)
     return as_image(source, name)
 
 
@@ -531,19 +532,20 @@ def _cluster_strokes(
     candidates = np.stack([(uniq >> 16) & 255, (uniq >> 8) & 255, uniq & 255], 1)[order] / 255.0
     counts = ndimage.sum_labels(np.ones_like(flat_keys), np.searchsorted(uniq, flat_keys),
                                 np.arange(len(uniq)))[order]
-    # Greedy grouping in order of appearance: a colour joins the first label it is close to.
+    # Group colours, most frequent first, so the dominant colour of a stroke is its label
+    # colour; a colour joins the first group whose colour it is within tolerance of.
     centers: list[np.ndarray] = []
-    weights: list[float] = []
-    for color, count in zip(candidates, counts, strict=True):
-        for i, center in enumerate(centers):
-            if np.max(np.abs(center - color)) <= tolerance:
-                total = weights[i] + count
-                centers[i] = (center * weights[i] + color * count) / total
-                weights[i] = total
+    first_seen: list[int] = []
+    for i in np.argsort(-counts, kind="stable"):
+        for g, center in enumerate(centers):
+            if np.max(np.abs(center - candidates[i])) <= tolerance:
+                first_seen[g] = min(first_seen[g], int(i))
                 break
         else:
-            centers.append(color.astype(np.float64))
-            weights.append(float(count))
+            centers.append(candidates[i])
+            first_seen.append(int(i))
+    # Labels are numbered by the first appearance of any of their colours.
+    centers = [centers[g] for g in np.argsort(first_seen, kind="stable")]
     palette = np.array(centers, dtype=np.float32)
     pixels = colors[stroke]
     dist = np.max(np.abs(pixels[:, None, :] - palette[None, :, :]), axis=2)

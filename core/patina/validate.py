@@ -100,7 +100,9 @@ def as_image(
     return array
 
 
-def as_mask(mask: object, name: str = "mask", *, shape: tuple[int, int] | None = None) -> np.ndarray:
+def as_mask(
+    mask: object, name: str = "mask", *, shape: tuple[int, int] | None = None
+) -> np.ndarray:
     """Return ``mask`` as a new float32 H x W array in [0, 1].
 
     A 3-D mask with one channel is squeezed. ``shape`` (H, W) must match when given.
