@@ -20,7 +20,9 @@ from .inputs import Scribbles, parse_polyline, read_mask, read_paths, read_scrib
 __version__ = "0.1.0"
 
 # Public name -> module that defines it, imported on first attribute access.
-_LAZY: dict[str, str] = {}
+_LAZY: dict[str, str] = {
+    "StainParameters": ".stains", "StainResult": ".stains", "water_stains": ".stains",
+}
 
 __all__ = sorted([
     "Cancelled",

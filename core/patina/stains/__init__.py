@@ -1,0 +1,212 @@
+"""Water-flow stains on photographs of walls (thesis chapter 3).
+
+Particles (water droplets) are emitted along source lines, run down the
+wall under gravity, are slowed and scattered by the luminance variations
+of the photograph (its cracks and joints), soak into the wall, and carry
+and lay down deposit, after Dorsey et al.'s model as the thesis modifies
+it (§3.2). A control mesh (a cubic Bézier patch, §3.2.2) sets the wall's
+perspective, so that streaks get narrower and fainter where it recedes.
+
+:func:`water_stains` runs it all; :class:`StainParameters` documents the
+six parameters; :class:`.simulate.Simulation` is the step-by-step core.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..image import luminance
+from ..progress import Progress, check_progress, report
+from ..validate import as_image, check_seed
+from .mesh import control_points, identity_grid, mesh_grid
+from .params import StainParameters
+from .render import DEFAULT_COLOR, composite, parse_color, pick_color, stain_layer
+from .simulate import Simulation
+
+__all__ = ["StainParameters", "StainResult", "water_stains"]
+
+_DEFAULTS = StainParameters()
+
+
+@dataclass(frozen=True)
+class StainResult:
+    """What :func:`water_stains` returns.
+
+    Attributes
+    ----------
+    density : (H, W) float32 ndarray
+        Deposit density, >= 0 (0 where no water flowed). Alpha is
+        ``1 - exp(-density)``.
+    layer : (H, W, 4) float32 ndarray
+        The stain as an RGBA layer: the deposit colour everywhere, alpha from
+        the density. Put over the untouched photograph with normal blending,
+        it gives ``composite``.
+    composite : (H, W, C) float32 ndarray
+        The photograph with the stain, same channels as the input; an
+        input alpha channel is passed through unchanged.
+    color : (3,) float32 ndarray
+        The deposit colour used (RGB in [0, 1]).
+    particles : int
+        Number of particles emitted.
+    steps : int
+        Number of time steps run.
+    """
+
+    density: np.ndarray
+    layer: np.ndarray
+    composite: np.ndarray
+    color: np.ndarray
+    particles: int
+    steps: int
+
+
+def _polylines(lines: object, name: str, shape: tuple[int, int], *, inside: bool
+               ) -> list[np.ndarray]:
+    """Validate control lines: a sequence of (n >= 2, 2) finite arrays with length > 0."""
+    if isinstance(lines, np.ndarray) and lines.ndim == 2:
+        lines = [lines]
+    if isinstance(lines, str) or not isinstance(lines, Sequence | np.ndarray):
+        raise InputError(name, "a list of N x 2 polylines (x, y) in pixels", lines)
+    height, width = shape
+    out = []
+    for k, line in enumerate(lines):
+        label = f"{name}[{k}]"
+        try:
+            points = np.array(line, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError(label, "an N x 2 polyline (x, y) in pixels", line) from None
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
+            raise InputError(label, "an N x 2 polyline with N >= 2", points)
+        if not np.all(np.isfinite(points)):
+            raise InputError(label, "finite coordinates", points)
+        if np.linalg.norm(np.diff(points, axis=0), axis=1).sum() <= 0:
+            raise InputError(label, "a line of non-zero length", points.tolist())
+        if inside and (points[:, 0].min() < -0.5 or points[:, 0].max() > width - 0.5
+                       or points[:, 1].min() < -0.5 or points[:, 1].max() > height - 0.5):
+            raise InputError(label, f"a line inside the {width} x {height} image",
+                             points.tolist())
+        out.append(points)
+    return out
+
+
+def water_stains(
+    image: np.ndarray,
+    sources: Sequence[np.ndarray],
+    terminals: Sequence[np.ndarray] = (),
+    *,
+    mesh: object = None,
+    water_amount: float = _DEFAULTS.water_amount,
+    particle_size: float = _DEFAULTS.particle_size,
+    absorptivity: float = _DEFAULTS.absorptivity,
+    roughness: float = _DEFAULTS.roughness,
+    deposition_amount: float = _DEFAULTS.deposition_amount,
+    resolvability: float = _DEFAULTS.resolvability,
+    color: str | Sequence[float] | None = None,
+    color_at: Sequence[float] | None = None,
+    seed: int | None = 0,
+    progress: Progress = None,
+    preview: Callable[[np.ndarray], None] | None = None,
+) -> StainResult:
+    """Add water-flow stains running down from source lines (thesis chapter 3).
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, C) array_like, C in {1, 3, 4}
+        The photograph, float in [0, 1] or 8/16-bit integers. Not modified.
+    sources : sequence of (N, 2) array_like
+        Source lines, polylines of (x, y) pixel coordinates inside the
+        image; particles start at random points along them (§3.1.1).
+    terminals : sequence of (N, 2) array_like, optional
+        Terminal lines: a particle is removed when its footprint touches
+        one. They may extend beyond the image.
+    mesh : array_like, optional
+        The control mesh (§3.2.2) in pixels: 4 corners in the order
+        top-left, top-right, bottom-right, bottom-left, or 16 points row by
+        row (top row first, each row left to right). Gravity runs from its
+        top row to its bottom row; particles leaving it are removed. None
+        (default): the image's own pixel grid, gravity straight down.
+    water_amount, particle_size, absorptivity, roughness, deposition_amount, resolvability
+        The six parameters; see :class:`StainParameters` for meaning,
+        ranges and defaults.
+    color : str or (3,) sequence, optional
+        Deposit colour, ``'#rrggbb'`` or RGB in [0, 1]. Default: a dirty-water
+        brown ``'#4b3f30'``.
+    color_at : (x, y), optional
+        Take the deposit colour from the image here instead (mean of 3 x 3
+        pixels). Not together with ``color``.
+    seed : int or None, default 0
+        Seed of the random emission and scattering; the same seed gives the
+        same result.
+    progress : callable (fraction, message), optional
+        Called after every preview step (16 time steps of all particles);
+        may raise :class:`patina.Cancelled` to stop.
+    preview : callable (density), optional
+        Called after every preview step with the deposit density so far, an
+        (H, W) float32 read-only view (copy it to keep it), so a host can
+        show the stain growing: ``stain_layer(density, colour)`` of
+        :mod:`patina.stains.render` turns it into a layer.
+
+    Returns
+    -------
+    StainResult
+        ``density``, ``layer`` (RGBA), ``composite`` and what was used.
+
+    Raises
+    ------
+    InputError
+        A bad image; no source line, a line that is not an N x 2 polyline, of
+        zero length, or (for sources) outside the image; sources entirely off
+        the mesh; a mesh with the wrong number of points, collinear corners
+        or a fold; a parameter out of range; ``color`` and ``color_at``
+        together, a bad colour or a point outside the image; a bad seed,
+        progress or preview.
+    Cancelled
+        Raised by ``progress``; nothing is returned.
+
+    Examples
+    --------
+    >>> import numpy as np, patina
+    >>> wall = np.full((64, 48, 3), 0.7, np.float32)
+    >>> result = patina.water_stains(wall, [np.array([[8.0, 4.0], [40.0, 4.0]])])
+    >>> result.layer.shape, bool(result.density.max() > 0)
+    ((64, 48, 4), True)
+    """
+    img = as_image(image)
+    height, width = img.shape[:2]
+    params = StainParameters(water_amount, particle_size, absorptivity, roughness,
+                             deposition_amount, resolvability)
+    source_lines = _polylines(sources, "sources", (height, width), inside=True)
+    if not source_lines:
+        raise InputError("sources", "at least one source line", sources)
+    terminal_lines = _polylines(terminals, "terminals", (height, width), inside=False)
+    seed = check_seed(seed)
+    progress = check_progress(progress)
+    if preview is not None and not callable(preview):
+        raise InputError("preview", "None or a callable (density)", preview)
+    if color is not None and color_at is not None:
+        raise InputError("color_at", "not given together with color", color_at)
+    rgb = pick_color(img, color_at) if color_at is not None else \
+        parse_color(DEFAULT_COLOR if color is None else color)
+    grid = identity_grid(height, width) if mesh is None else \
+        mesh_grid(control_points(mesh, (height, width)), height, width)
+    report(progress, 0.0, "preparing")
+    sim = Simulation.start(luminance(img), source_lines, terminal_lines, grid, params, seed)
+    if sim.particles == 0:
+        raise InputError("sources", "source lines on the control mesh", sources)
+    while not sim.done:
+        sim.advance()
+        report(progress, 0.95 * sim.fraction, f"step {sim.step}: {sim.alive} particles flowing")
+        if preview is not None:
+            view = sim.density.view()
+            view.flags.writeable = False
+            preview(view)
+    sim.release()
+    density = sim.density
+    layer = stain_layer(density, rgb)
+    out = composite(img, layer, out=img)
+    report(progress, 1.0, "done")
+    return StainResult(density, layer, out, rgb, sim.particles, sim.step)

@@ -1,0 +1,90 @@
+"""From deposit density to an RGBA stain layer and the composited photograph."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from ..image import luminance
+from ..validate import check_number, split_alpha
+
+__all__ = ["DEFAULT_COLOR", "composite", "parse_color", "pick_color", "stain_layer"]
+
+DEFAULT_COLOR = "#4b3f30"  # dirty-water brown
+_PICK_RADIUS = 1  # colour picks average a 3 x 3 neighbourhood
+
+
+def parse_color(color: object, name: str = "color") -> np.ndarray:
+    """A hex string ``#rrggbb`` / ``#rgb`` or an RGB triple in [0, 1] -> (3,) float32."""
+    if isinstance(color, str):
+        text = color.strip().lstrip("#")
+        if len(text) == 3:
+            text = "".join(c * 2 for c in text)
+        try:
+            if len(text) != 6:
+                raise ValueError
+            return np.array([int(text[i:i + 2], 16) for i in (0, 2, 4)], np.float32) / 255.0
+        except ValueError:
+            raise InputError(name, "a hex colour like '#4b3f30'", color) from None
+    try:
+        rgb = np.asarray(color, dtype=np.float64)
+    except (TypeError, ValueError):
+        rgb = None
+    if rgb is None or rgb.shape != (3,) or not np.all(np.isfinite(rgb)) \
+            or rgb.min() < 0 or rgb.max() > 1:
+        raise InputError(name, "a hex string or an RGB triple in [0, 1]", color)
+    return rgb.astype(np.float32)
+
+
+def pick_color(image: np.ndarray, at: object, name: str = "color_at") -> np.ndarray:
+    """The mean colour (3,) of ``image`` (H, W, C float32) in a 3 x 3 window around (x, y)."""
+    try:
+        x, y = (float(check_number(c, name)) for c in at)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InputError(name, "a point (x, y) in pixels", at) from None
+    height, width = image.shape[:2]
+    if not (0 <= x <= width - 1 and 0 <= y <= height - 1):
+        raise InputError(name, f"a point inside the {width} x {height} image", at)
+    color, _ = split_alpha(image)
+    ix, iy = round(x), round(y)
+    patch = color[max(0, iy - _PICK_RADIUS):iy + _PICK_RADIUS + 1,
+                  max(0, ix - _PICK_RADIUS):ix + _PICK_RADIUS + 1]
+    mean = patch.reshape(-1, patch.shape[2]).mean(axis=0)
+    return np.resize(mean, 3).astype(np.float32)  # grey -> (g, g, g)
+
+
+def stain_layer(density: np.ndarray, color: np.ndarray) -> np.ndarray:
+    """The stain as an H x W x 4 float32 RGBA layer: ``color`` with alpha 1 - exp(-density).
+
+    Put over the untouched photograph with normal ("over") blending, it
+    gives :func:`composite`'s result.
+    """
+    layer = np.empty((*density.shape, 4), np.float32)
+    layer[:, :, :3] = color
+    alpha = layer[:, :, 3]
+    np.negative(density, out=alpha)
+    np.exp(alpha, out=alpha)
+    np.subtract(1.0, alpha, out=alpha)
+    return layer
+
+
+def composite(image: np.ndarray, layer: np.ndarray, *, out: np.ndarray | None = None
+              ) -> np.ndarray:
+    """``layer`` (H, W, 4) over ``image`` (H, W, C) with normal blending; alpha passes.
+
+    ``out = image * (1 - a) + colour * a`` per colour channel; a grey image
+    takes the luminance of the layer's colour, and the alpha channel of a 2-
+    or 4-channel image is left as it is. Pixels where the layer's alpha is 0
+    keep their values exactly. ``out`` may be ``image`` itself to composite
+    in place.
+    """
+    result = image.copy() if out is None else out
+    color, _ = split_alpha(result)
+    alpha = layer[:, :, 3]
+    stain = [layer[:, :, c] for c in range(3)]
+    if color.shape[2] == 1:
+        stain = [luminance(layer[:, :, :3])]
+    for channel, paint in zip(np.moveaxis(color, 2, 0), stain, strict=True):
+        channel -= channel * alpha
+        channel += paint * alpha
+    return result

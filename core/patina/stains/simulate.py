@@ -1,0 +1,295 @@
+"""The particle simulation of thesis §3.2: Dorsey et al.'s model, modified.
+
+Each particle is a water droplet with mass m, position, velocity and an
+amount S of dissolved deposit; the wall has absorbed water w and deposit
+D per pixel. Per time step every live particle
+
+1. updates its velocity from gravity and the luminance variations
+   (Eqs. 3.5-3.7, :func:`.displacement.velocity_step`),
+2. moves in parameter space and maps the move to the image through the
+   Jacobian (Eqs. 3.9-3.10),
+3. is removed if it left the mesh or the image, or touched a terminal line,
+4. loses mass into the wall, ``dm = -k_a (a - w) / a``, which the wall
+   absorbs, ``dw = +k_a (a - w) / a - I_sun`` (Eqs. 3.1-3.2 without the
+   A/m and m/A factors),
+5. exchanges deposit with the wall, ``dS = -k_S S + k_D D``,
+   ``dD = k_S S - k_D D + rho I_D`` with ``k_S = 1 - k_D`` (Eqs. 3.3-3.4
+   without A/m and m/A; rho of Eq. 3.11),
+6. is removed when its mass falls below ``MASS_MIN``, leaving what it still
+   carries where it stops.
+
+Particles do not interact with each other (§3.2.2), only through the wall's
+w and D. The wall quantities live on image pixels and are exchanged over the
+particle's footprint, a disc of radius ``rho * particle radius`` with an
+anti-aliased rim. The kernel runs the particles in a fixed order, so a seed
+gives one result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numba import njit
+
+from .displacement import luminance_variation, velocity_step
+from .mesh import ParameterGrid
+from .params import (
+    ABSORB_SCALE,
+    DRYING_STEPS,
+    MASS_MIN,
+    MASS_START,
+    SATURATION,
+    StainParameters,
+)
+
+__all__ = ["STEPS_PER_CHUNK", "Simulation"]
+
+STEPS_PER_CHUNK = 16  # time steps between two progress reports (one preview step)
+_EMIT_FRACTION = 0.25  # particles start during the first quarter of the domain's height in steps
+_MAX_STEPS_FACTOR = 4  # at most 4 * (Hu + Wu) steps
+
+
+@njit(cache=True, nogil=True)
+def _bilinear(plane, pu, pv):
+    """Bilinear sample of a uint8 plane (values / 255) at (pu, pv), clamped to the grid."""
+    h, w = plane.shape
+    x0 = min(max(int(np.floor(pu)), 0), w - 1)
+    y0 = min(max(int(np.floor(pv)), 0), h - 1)
+    x1 = min(x0 + 1, w - 1)
+    y1 = min(y0 + 1, h - 1)
+    fx = min(max(pu - x0, 0.0), 1.0)
+    fy = min(max(pv - y0, 0.0), 1.0)
+    top = plane[y0, x0] * (1.0 - fx) + plane[y0, x1] * fx
+    bottom = plane[y1, x0] * (1.0 - fx) + plane[y1, x1] * fx
+    return (top * (1.0 - fy) + bottom * fy) / 255.0
+
+
+@njit(cache=True, nogil=True)
+def _node(shape_h, shape_w, pu, pv):
+    """Nearest node of a (shape_h, shape_w) array to (pu, pv), clamped."""
+    return (min(max(int(pv + 0.5), 0), shape_h - 1), min(max(int(pu + 0.5), 0), shape_w - 1))
+
+
+@njit(cache=True, nogil=True)
+def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
+             m_x, m_y, jac, rho, domain, term_dist, density, water, water_step,
+             radius0, roughness, k_abs, k_d, amount, dt, saturation, drying):
+    """Run ``nsteps`` time steps from ``step0`` for every particle; returns how many live."""
+    n = pos_p.shape[0]
+    hu, wu = m_x.shape
+    height, width = density.shape
+    k_s = 1.0 - k_d
+    for s in range(nsteps):
+        t = step0 + s
+        for i in range(n):
+            if alive[i] == 0 or start[i] > t:
+                continue
+            pu, pv = pos_p[i, 0], pos_p[i, 1]
+            mx = _bilinear(m_x, pu, pv)
+            my = _bilinear(m_y, pu, pv)
+            vx, vy = velocity_step(vel[i, 0], vel[i, 1], mx, my, xi[s, i], roughness)
+            nu, nv = pu + vx, pv + vy
+            if nu < 0.0 or nu > wu - 1 or nv < 0.0 or nv > hu - 1:
+                alive[i] = 0  # left the mesh (or the image, without one)
+                continue
+            jy, jx = _node(jac.shape[0], jac.shape[1], nu, nv)
+            # Eq. 3.9: x(u) = x(u') + J(u) (u - u')
+            x = pos_x[i, 0] + jac[jy, jx, 0] * vx + jac[jy, jx, 1] * vy
+            y = pos_x[i, 1] + jac[jy, jx, 2] * vx + jac[jy, jx, 3] * vy
+            if x < -0.5 or x >= width - 0.5 or y < -0.5 or y >= height - 0.5:
+                alive[i] = 0
+                continue
+            ry, rx = _node(rho.shape[0], rho.shape[1], nu, nv)
+            r_here = rho[ry, rx]
+            radius = max(0.5, radius0 * r_here)  # Eq. 3.11 scales the particle size
+            ty, tx = _node(term_dist.shape[0], term_dist.shape[1], x, y)
+            if term_dist[ty, tx] <= radius + 0.5:
+                alive[i] = 0  # touched a terminal line
+                continue
+            pos_p[i, 0], pos_p[i, 1] = nu, nv
+            pos_x[i, 0], pos_x[i, 1] = x, y
+            vel[i, 0], vel[i, 1] = vx, vy
+            reach = radius + 0.5
+            x_lo = max(int(np.ceil(x - reach)), 0)
+            x_hi = min(int(np.floor(x + reach)), width - 1)
+            y_lo = max(int(np.ceil(y - reach)), 0)
+            y_hi = min(int(np.floor(y + reach)), height - 1)
+            # Pass 1: footprint weight and mean wetness (drying lazily: I_sun of Eq. 3.2).
+            k_sum = 0.0
+            w_sum = 0.0
+            for py in range(y_lo, y_hi + 1):
+                for px in range(x_lo, x_hi + 1):
+                    if domain[py, px] == 0:
+                        continue
+                    d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
+                    k = min(1.0, reach - d)
+                    if k <= 0.0:
+                        continue
+                    wet = water[py, px] - drying * (t - water_step[py, px])
+                    wet = max(wet, 0.0)
+                    water[py, px] = wet
+                    water_step[py, px] = t
+                    k_sum += k
+                    w_sum += k * wet
+            if k_sum <= 0.0:
+                alive[i] = 0
+                continue
+            # Eq. 3.1 without A/m: dm/dt = -k_a (a - w) / a.
+            dm = min(mass[i], k_abs * max(0.0, 1.0 - w_sum / k_sum / saturation))
+            mass[i] -= dm
+            drop = k_s * carried[i] * dt          # Eq. 3.3: -k_S S
+            lay = amount * r_here * dt            # Eq. 3.4: + I_D, scaled by rho
+            dying = mass[i] < MASS_MIN
+            picked = 0.0
+            # Pass 2: Eq. 3.2 (water into the wall) and Eqs. 3.3-3.4 (deposit exchange).
+            for py in range(y_lo, y_hi + 1):
+                for px in range(x_lo, x_hi + 1):
+                    if domain[py, px] == 0:
+                        continue
+                    d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
+                    k = min(1.0, reach - d)
+                    if k <= 0.0:
+                        continue
+                    water[py, px] += dm * k / k_sum
+                    here = density[py, px]
+                    pick = k_d * dt * k * here
+                    picked += pick
+                    here += (drop / k_sum + lay) * k - pick
+                    density[py, px] = here
+            carried[i] += picked - drop
+            if dying:
+                # Removed (§3.2.1): the deposit it still carries stays where it stopped.
+                for py in range(y_lo, y_hi + 1):
+                    for px in range(x_lo, x_hi + 1):
+                        if domain[py, px] == 0:
+                            continue
+                        d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
+                        k = min(1.0, reach - d)
+                        if k > 0.0:
+                            density[py, px] += carried[i] * k / k_sum
+                carried[i] = 0.0
+                alive[i] = 0
+    count = 0
+    for i in range(n):
+        count += alive[i]
+    return count
+
+
+def _terminal_distance(terminals: Sequence[np.ndarray], shape: tuple[int, int]) -> np.ndarray:
+    """Distance (pixels) from every pixel to the nearest terminal line; (1, 1) inf if none."""
+    if not terminals:
+        return np.full((1, 1), np.inf, np.float32)
+    lines = np.full(shape, 255, np.uint8)
+    cv2.polylines(lines, [np.round(t * 16).astype(np.int32) for t in terminals], False, 0,
+                  thickness=1, lineType=cv2.LINE_4, shift=4)
+    return cv2.distanceTransform(lines, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
+def _emit(sources: Sequence[np.ndarray], count: int, grid: ParameterGrid,
+          rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` random points along the source lines (uniform in arc length) on the mesh.
+
+    Returns their image positions (n, 2) and grid positions (n, 2); points
+    off the mesh are dropped.
+    """
+    segments = np.concatenate([np.stack([s[:-1], s[1:]], axis=1) for s in sources])
+    lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
+    where = rng.random(count) * lengths.sum()
+    index = np.minimum(np.searchsorted(np.cumsum(lengths), where, side="right"),
+                       len(segments) - 1)
+    offset = where - (np.cumsum(lengths) - lengths)[index]
+    frac = np.clip(offset / np.maximum(lengths[index], 1e-12), 0.0, 1.0)[:, None]
+    points = segments[index, 0] + frac * (segments[index, 1] - segments[index, 0])
+    grid_points, inside = grid.to_grid(points)
+    return points[inside], grid_points[inside]
+
+
+@dataclass
+class Simulation:
+    """A running simulation: particle state and the wall's fields.
+
+    ``density`` (H x W float32, >= 0) is the deposit so far; it is updated
+    in place by :meth:`advance`.
+    """
+
+    grid: ParameterGrid
+    params: StainParameters
+    density: np.ndarray
+    particles: int
+    max_steps: int
+    step: int = 0
+    alive: int = 0
+
+    @classmethod
+    def start(cls, luminance: np.ndarray, sources: Sequence[np.ndarray],
+              terminals: Sequence[np.ndarray], grid: ParameterGrid, params: StainParameters,
+              seed: int | None) -> Simulation:
+        """Set up the fields and emit the particles along ``sources`` (image pixels)."""
+        height, width = grid.image_shape
+        hu, wu = grid.shape
+        rng = np.random.default_rng(seed)
+        longer = max(height, width)
+        total = sum(float(np.linalg.norm(np.diff(s, axis=0), axis=1).sum()) for s in sources)
+        count = max(1, round(params.water_amount * total / longer))
+        points, grid_points = _emit(sources, count, grid, rng)
+        n = len(points)
+        sim = cls(grid, params, np.zeros((height, width), np.float32), n,
+                  _MAX_STEPS_FACTOR * (hu + wu), alive=n)
+        m_x, m_y = luminance_variation(luminance, grid)
+        sim._m = tuple(np.round(m * 255).astype(np.uint8) for m in (m_x, m_y))
+        del m_x, m_y
+        sim._terminal = _terminal_distance(terminals, (height, width))
+        sim._water = np.zeros((height, width), np.float32)
+        sim._water_step = np.zeros((height, width), np.int32)
+        sim._pos_p = grid_points.astype(np.float64)
+        sim._pos_x = points.astype(np.float64)
+        sim._vel = np.zeros((n, 2), np.float64)
+        sim._mass = rng.uniform(*MASS_START, n)
+        sim._carried = np.zeros(n, np.float64)
+        sim._alive = np.ones(n, np.int64)
+        sim._start = rng.integers(0, max(1, int(_EMIT_FRACTION * hu)), n).astype(np.int64)
+        sim._rng = rng
+        radius = params.particle_size / 100.0 * longer / 2.0
+        sim._radius = radius
+        sim._dt = 1.0 / max(1.0, radius)  # exchange rates per unit of particle radius travelled
+        area = np.pi * max(radius, 0.5) ** 2
+        sim._saturation = SATURATION / area
+        sim._drying = sim._saturation / (DRYING_STEPS * hu)
+        sim._k_abs = params.absorptivity * ABSORB_SCALE / hu
+        return sim
+
+    @property
+    def done(self) -> bool:
+        """Whether every particle has been removed or the step limit is reached."""
+        return self.alive == 0 or self.step >= self.max_steps
+
+    @property
+    def fraction(self) -> float:
+        """Progress in [0, 1]: the share of particles removed, or of the step limit."""
+        if self.done:
+            return 1.0
+        return max(self.step / self.max_steps, 1.0 - self.alive / max(1, self.particles))
+
+    def advance(self, steps: int = STEPS_PER_CHUNK) -> None:
+        """Run up to ``steps`` time steps of every particle (one preview step)."""
+        steps = min(steps, self.max_steps - self.step)
+        if steps <= 0 or self.alive == 0:
+            return
+        xi = self._rng.uniform(-1.0, 1.0, (steps, self.particles))  # xi of Eq. 3.5
+        p = self.params
+        self.alive = int(_advance(
+            self._pos_p, self._pos_x, self._vel, self._mass, self._carried, self._alive,
+            self._start, xi, self.step, steps, self._m[0], self._m[1], self.grid.jacobian,
+            self.grid.rho, self.grid.domain, self._terminal, self.density, self._water,
+            self._water_step, self._radius, p.roughness, self._k_abs, p.resolvability,
+            p.deposition_amount, self._dt, self._saturation, self._drying))
+        self.step += steps
+
+    def release(self) -> None:
+        """Drop the working fields (all but ``density``) to free memory."""
+        for name in ("_m", "_terminal", "_water", "_water_step"):
+            self.__dict__.pop(name, None)
+
