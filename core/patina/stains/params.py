@@ -29,11 +29,11 @@ GRAVITY = 0.2            # downward acceleration, parameter cells per step^2 (ad
 MAX_SPEED = 1.0          # run-off speed limit, cells per step: keeps tracks continuous
 DIFFUSE_B = 0.1          # the constant b of Eq. 3.5
 VARIATION_GAIN = 8.0     # M = min(1, gain * |dY/dx|), Y the luminance in [0, 1]
-ABSORB_SCALE = 10.0      # k_a = 1 absorbs a unit mass over 1/10 of the domain's height
+ABSORB_SCALE = 10.0      # k_a = 1 absorbs a unit mass over 1/10 of the image's longer side
 MASS_MIN = 0.02          # particles lighter than this are removed (§3.2.1)
 MASS_START = (0.5, 1.0)  # initial droplet masses, uniform in this range
 SATURATION = 3.0         # a of Eqs. 3.1-3.2: unit masses one particle footprint can absorb
-DRYING_STEPS = 1.0       # I_sun of Eq. 3.2: a saturated pixel dries in this many domain heights
+DRYING_STEPS = 1.0       # I_sun of Eq. 3.2: a saturated pixel dries in this many image sides
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class StainParameters:
     absorptivity : float, in [0, 1], default 0.3
         Absorptivity k_a of Eq. 3.1: the rate at which a particle's mass
         soaks into the wall. At 1 a particle on a dry wall travels about a
-        tenth of the wall's height (less for lighter droplets); at 0 it flows
+        tenth of the image's longer side (less for lighter droplets); at 0 it flows
         until it leaves the image or meets a terminal line (Fig. 3.5).
     roughness : float, in [0, 10], default 5
         Surface Roughness r of Eqs. 3.5-3.7 (r_max = 10): how strongly the

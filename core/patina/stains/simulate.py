@@ -28,7 +28,7 @@ gives one result.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -48,7 +48,7 @@ from .params import (
 __all__ = ["STEPS_PER_CHUNK", "Simulation"]
 
 STEPS_PER_CHUNK = 16  # time steps between two progress reports (one preview step)
-_EMIT_FRACTION = 0.25  # particles start during the first quarter of the domain's height in steps
+_EMIT_FRACTION = 0.25  # particles start within this many image-side lengths of steps
 _MAX_STEPS_FACTOR = 4  # at most 4 * (Hu + Wu) steps
 
 
@@ -207,12 +207,13 @@ def _emit(sources: Sequence[np.ndarray], count: int, grid: ParameterGrid,
     return points[inside], grid_points[inside]
 
 
-@dataclass
+@dataclass(eq=False)
 class Simulation:
     """A running simulation: particle state and the wall's fields.
 
-    ``density`` (H x W float32, >= 0) is the deposit so far; it is updated
-    in place by :meth:`advance`.
+    Create it with :meth:`start`, then call :meth:`advance` until
+    :attr:`done`. ``density`` (H x W float32, >= 0) is the deposit so far,
+    updated in place, so it can be shown between steps.
     """
 
     grid: ParameterGrid
@@ -220,46 +221,58 @@ class Simulation:
     density: np.ndarray
     particles: int
     max_steps: int
+    alive: int
     step: int = 0
-    alive: int = 0
+    fields: dict = field(default_factory=dict, repr=False)  # wall fields and particle arrays
+    scalars: tuple = field(default=(), repr=False)  # model constants passed to the kernel
 
     @classmethod
     def start(cls, luminance: np.ndarray, sources: Sequence[np.ndarray],
               terminals: Sequence[np.ndarray], grid: ParameterGrid, params: StainParameters,
               seed: int | None) -> Simulation:
-        """Set up the fields and emit the particles along ``sources`` (image pixels)."""
+        """Set up the fields and emit the particles along ``sources`` (image pixels).
+
+        ``luminance`` is (H, W) float32 in [0, 1]; ``sources`` and
+        ``terminals`` are validated (n, 2) polylines in pixels.
+        """
         height, width = grid.image_shape
         hu, wu = grid.shape
         rng = np.random.default_rng(seed)
         longer = max(height, width)
         total = sum(float(np.linalg.norm(np.diff(s, axis=0), axis=1).sum()) for s in sources)
-        count = max(1, round(params.water_amount * total / longer))
-        points, grid_points = _emit(sources, count, grid, rng)
+        points, grid_points = _emit(sources, max(1, round(params.water_amount * total / longer)),
+                                    grid, rng)
         n = len(points)
-        sim = cls(grid, params, np.zeros((height, width), np.float32), n,
-                  _MAX_STEPS_FACTOR * (hu + wu), alive=n)
         m_x, m_y = luminance_variation(luminance, grid)
-        sim._m = tuple(np.round(m * 255).astype(np.uint8) for m in (m_x, m_y))
-        del m_x, m_y
-        sim._terminal = _terminal_distance(terminals, (height, width))
-        sim._water = np.zeros((height, width), np.float32)
-        sim._water_step = np.zeros((height, width), np.int32)
-        sim._pos_p = grid_points.astype(np.float64)
-        sim._pos_x = points.astype(np.float64)
-        sim._vel = np.zeros((n, 2), np.float64)
-        sim._mass = rng.uniform(*MASS_START, n)
-        sim._carried = np.zeros(n, np.float64)
-        sim._alive = np.ones(n, np.int64)
-        sim._start = rng.integers(0, max(1, int(_EMIT_FRACTION * hu)), n).astype(np.int64)
-        sim._rng = rng
         radius = params.particle_size / 100.0 * longer / 2.0
-        sim._radius = radius
-        sim._dt = 1.0 / max(1.0, radius)  # exchange rates per unit of particle radius travelled
-        area = np.pi * max(radius, 0.5) ** 2
-        sim._saturation = SATURATION / area
-        sim._drying = sim._saturation / (DRYING_STEPS * hu)
-        sim._k_abs = params.absorptivity * ABSORB_SCALE / hu
-        return sim
+        saturation = SATURATION / (np.pi * max(radius, 0.5) ** 2)   # a of Eqs. 3.1-3.2
+        scalars = (
+            radius,
+            params.roughness,
+            params.absorptivity * ABSORB_SCALE / longer,            # k_a per step
+            params.resolvability,                                   # k_D
+            params.deposition_amount,                               # I_D
+            1.0 / max(1.0, radius),  # dt of Eqs. 3.3-3.4: exchange per particle radius travelled
+            saturation,
+            saturation / (DRYING_STEPS * longer),                   # I_sun per step
+        )
+        fields_ = {
+            "m_x": np.round(m_x * 255).astype(np.uint8),
+            "m_y": np.round(m_y * 255).astype(np.uint8),
+            "terminal": _terminal_distance(terminals, (height, width)),
+            "water": np.zeros((height, width), np.float32),
+            "water_step": np.zeros((height, width), np.int32),
+            "pos_p": grid_points.astype(np.float64),
+            "pos_x": points.astype(np.float64),
+            "vel": np.zeros((n, 2), np.float64),
+            "mass": rng.uniform(*MASS_START, n),
+            "carried": np.zeros(n, np.float64),
+            "alive": np.ones(n, np.int64),
+            "start": rng.integers(0, max(1, int(_EMIT_FRACTION * longer)), n).astype(np.int64),
+            "rng": rng,
+        }
+        return cls(grid, params, np.zeros((height, width), np.float32), n,
+                   _MAX_STEPS_FACTOR * (hu + wu), alive=n, fields=fields_, scalars=scalars)
 
     @property
     def done(self) -> bool:
@@ -278,18 +291,16 @@ class Simulation:
         steps = min(steps, self.max_steps - self.step)
         if steps <= 0 or self.alive == 0:
             return
-        xi = self._rng.uniform(-1.0, 1.0, (steps, self.particles))  # xi of Eq. 3.5
-        p = self.params
+        f = self.fields
+        xi = f["rng"].uniform(-1.0, 1.0, (steps, self.particles))  # xi of Eq. 3.5
         self.alive = int(_advance(
-            self._pos_p, self._pos_x, self._vel, self._mass, self._carried, self._alive,
-            self._start, xi, self.step, steps, self._m[0], self._m[1], self.grid.jacobian,
-            self.grid.rho, self.grid.domain, self._terminal, self.density, self._water,
-            self._water_step, self._radius, p.roughness, self._k_abs, p.resolvability,
-            p.deposition_amount, self._dt, self._saturation, self._drying))
+            f["pos_p"], f["pos_x"], f["vel"], f["mass"], f["carried"], f["alive"], f["start"],
+            xi, self.step, steps, f["m_x"], f["m_y"], self.grid.jacobian, self.grid.rho,
+            self.grid.domain, f["terminal"], self.density, f["water"], f["water_step"],
+            *self.scalars))
         self.step += steps
 
     def release(self) -> None:
         """Drop the working fields (all but ``density``) to free memory."""
-        for name in ("_m", "_terminal", "_water", "_water_step"):
-            self.__dict__.pop(name, None)
-
+        self.fields.clear()
+        self.alive = 0

@@ -1,0 +1,151 @@
+"""``patina stains``: water-flow stains running down from source lines (thesis chapter 3)."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..errors import InputError
+from ..image import load, save
+from ..inputs import parse_polyline, read_paths
+from ..progress import subrange
+from ..stains.params import RANGES, StainParameters
+from ._common import check_outputs, hex_color, progress_bar
+
+_DEFAULTS = StainParameters()
+_OPTIONS = {
+    "water_amount": "particles per source-line length equal to the image's longer side",
+    "particle_size": "particle diameter in percent of the image's longer side",
+    "absorptivity": "rate at which particles soak into the wall (k_a)",
+    "roughness": "how much the photo's luminance variations slow and scatter water (r)",
+    "deposition_amount": "deposit laid down per step (I_D)",
+    "resolvability": "how easily deposits dissolve and travel on (k_D)",
+}
+
+
+def _point(text: str) -> tuple[float, float]:
+    """argparse type: ``X,Y``."""
+    try:
+        return tuple(parse_polyline(text + " " + text, "point")[0])
+    except InputError as err:
+        raise argparse.ArgumentTypeError(f"expected X,Y, got {text!r}") from err
+
+
+def mesh_points(lines: list[np.ndarray]) -> np.ndarray:
+    """The mesh's points from its polylines: 4 or 16 points, a closing repeat dropped."""
+    points = np.concatenate(lines) if lines else np.zeros((0, 2))
+    if len(points) in (5, 17) and np.allclose(points[0], points[-1]):
+        points = points[:-1]
+    if len(points) not in (4, 16):
+        raise InputError("mesh", "4 corner points (TL, TR, BR, BL) or 16 points row by row",
+                         f"{len(points)} points")
+    return points
+
+
+def control_lines(args: argparse.Namespace) -> tuple[list, list, np.ndarray | None]:
+    """Sources, terminals and mesh from --paths and/or --source/--terminal/--mesh."""
+    sources = [parse_polyline(s, "--source") for s in args.source]
+    terminals = [parse_polyline(t, "--terminal") for t in args.terminal]
+    mesh = mesh_points([parse_polyline(args.mesh, "--mesh")]) if args.mesh else None
+    if args.paths:
+        roles = read_paths(args.paths)
+        sources += [p for role, lines in roles.items() if role.startswith("source") for p in lines]
+        terminals += [p for role, lines in roles.items() if role.startswith("terminal")
+                      for p in lines]
+        mesh_lines = [p for role, lines in roles.items() if role.startswith("mesh") for p in lines]
+        if mesh_lines:
+            if mesh is not None:
+                raise InputError("--mesh", "a mesh either in --paths or in --mesh", args.mesh)
+            mesh = mesh_points(mesh_lines)
+    if not sources:
+        raise InputError("--source", "at least one source line (--source or a 'source' path "
+                         "in --paths)", None)
+    return sources, terminals, mesh
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..stains import water_stains
+
+    check_outputs([args.out, args.deposits, args.layer], [args.image, args.paths])
+    image = load(args.image)
+    sources, terminals, mesh = control_lines(args)
+    params = {name: getattr(args, name) for name in _OPTIONS}
+    with progress_bar(args, "stains") as progress:
+        result = water_stains(image, sources, terminals, mesh=mesh, color=args.color,
+                              color_at=args.color_at, seed=args.seed, progress=progress,
+                              **params)
+    inputs = [args.image, args.paths]
+    save(args.out, result.composite, inputs=inputs)
+    if args.deposits:
+        # 16-bit density, encoded as the layer's alpha 1 - exp(-density) (density = -ln(1 - v)).
+        save(args.deposits, result.layer[:, :, 3], bits=16, inputs=inputs)
+    if args.layer:
+        save(args.layer, result.layer, inputs=inputs)
+    if not args.quiet:
+        print(f"{result.particles} particles, {result.steps} steps: wrote {args.out}")
+    return 0
+
+
+def register(sub) -> None:
+    parser = sub.add_parser(
+        "stains", help="add water-flow stains running down from source lines",
+        description="Add water-flow stains to a photograph of a wall (Endo 2017, chapter 3). "
+        "Particles start on source lines, run down under gravity, are slowed by the photo's "
+        "cracks and joints, and stop at terminal lines, at the edge of the image or mesh, or "
+        "when they have soaked away.")
+    parser.add_argument("image", help="input photograph")
+    parser.add_argument("--paths", metavar="PATHS.svg",
+                        help="SVG whose paths are named source..., terminal... and mesh "
+                        "(4 corner points TL TR BR BL, or 16 points row by row)")
+    parser.add_argument("--source", action="append", default=[], metavar='"x,y x,y ..."',
+                        help="a source line in pixels (repeatable)")
+    parser.add_argument("--terminal", action="append", default=[], metavar='"x,y x,y ..."',
+                        help="a terminal line in pixels (repeatable)")
+    parser.add_argument("--mesh", metavar='"x,y x,y x,y x,y"',
+                        help="control mesh: 4 corners TL TR BR BL, or 16 points row by row")
+    parser.add_argument("--out", required=True, metavar="OUT.png", help="the stained photograph")
+    parser.add_argument("--deposits", metavar="D.png",
+                        help="16-bit grey deposit map, 1 - exp(-density)")
+    parser.add_argument("--layer", metavar="L.png", help="the stain as an RGBA layer")
+    colour = parser.add_mutually_exclusive_group()
+    colour.add_argument("--color", type=hex_color, metavar="HEX",
+                        help="deposit colour (default #4b3f30)")
+    colour.add_argument("--color-at", type=_point, metavar="X,Y",
+                        help="take the deposit colour from the image at this pixel")
+    for name, text in _OPTIONS.items():
+        low, high = RANGES[name]
+        default = getattr(_DEFAULTS, name)
+        parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=default,
+                            metavar="V", help=f"{text}; {low:g} to {high:g} (default {default:g})")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    parser.set_defaults(func=run)
+
+
+def demo_scenes() -> list[tuple[str, str, dict]]:
+    """(title, sample, water_stains keywords) of the demo: plain, then under a mesh."""
+    return [
+        ("stains: cement blocks", "cement_blocks",
+         {"sources": [np.array([[150.0, 215.0], [575.0, 200.0]])],
+          "terminals": [np.array([[100.0, 420.0], [600.0, 420.0]])], "water_amount": 500}),
+        ("stains: lighthouse", "lighthouse",
+         {"sources": [np.array([[150.0, 540.0], [490.0, 540.0]])], "water_amount": 500}),
+        ("stains: lighthouse, mesh", "lighthouse",
+         {"sources": [np.array([[150.0, 540.0], [490.0, 540.0]])], "water_amount": 500,
+          "mesh": [[145.0, 520.0], [495.0, 520.0], [530.0, 959.0], [110.0, 959.0]]}),
+    ]
+
+
+def demo(progress=None) -> list[tuple[str, np.ndarray]]:
+    """Stains on the bundled wall photos, plain and with a perspective mesh."""
+    from ..samples import load_sample
+    from ..stains import water_stains
+
+    scenes = demo_scenes()
+    panels = []
+    for i, (title, sample, kwargs) in enumerate(scenes):
+        part = subrange(progress, i / len(scenes), (i + 1) / len(scenes))
+        panels.append((title, water_stains(load_sample(sample), progress=part,
+                                           **kwargs).composite))
+    return panels
