@@ -215,15 +215,16 @@ def identity_grid(height: int, width: int) -> ParameterGrid:
 def mesh_grid(ctrl: np.ndarray, height: int, width: int) -> ParameterGrid:
     """The parameter grid of a Bézier control mesh over an H x W image.
 
-    The grid is fine enough that no cell spans more than about a pixel:
-    its width is the longest image-space length of a u-curve, its height
-    that of a v-curve.
+    The grid is fine enough that no cell side spans more than a pixel, so a
+    particle moving one cell per step never skips a pixel.
     """
     t = np.linspace(0.0, 1.0, _CHECK_SAMPLES)
-    uu, vv = np.meshgrid(t, t)
-    pts = evaluate(ctrl, uu.ravel(), vv.ravel())[0].reshape(_CHECK_SAMPLES, _CHECK_SAMPLES, 2)
-    row_len = np.linalg.norm(np.diff(pts, axis=1), axis=2).sum(axis=1).max()
-    col_len = np.linalg.norm(np.diff(pts, axis=0), axis=2).sum(axis=0).max()
+    uu, vv = (a.ravel() for a in np.meshgrid(t, t))
+    _, s_u, s_v = evaluate(ctrl, uu, vv)
+    # A cell's sides are |S_u| / (Wu - 1) and |S_v| / (Hu - 1) pixels: at most 1 everywhere
+    # (with a margin for the maxima between the samples).
+    row_len = 1.02 * np.linalg.norm(s_u, axis=1).max()
+    col_len = 1.02 * np.linalg.norm(s_v, axis=1).max()
     limit = _MAX_GRID_FACTOR * max(height, width)
     wu = int(min(limit, max(2, np.ceil(row_len) + 1)))
     hu = int(min(limit, max(2, np.ceil(col_len) + 1)))
