@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
 import patina
+import pytest
 
 IMG = np.full((60, 80, 3), 0.5, np.float32)
 LINE = [np.array([[10.0, 5.0], [70.0, 5.0]])]

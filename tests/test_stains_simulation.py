@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
 import patina
+import pytest
 from patina.samples import load_sample
 
 FLAT = np.full((128, 192, 3), 0.6, np.float32)
@@ -154,7 +153,7 @@ def test_progress_and_preview_are_progressive():
     patina.water_stains(FLAT, TOP, progress=lambda f, m: calls.append(f),
                         preview=lambda d: previews.append(float(d.sum())))
     assert calls[0] == 0.0 and calls[-1] == 1.0
-    assert all(b >= a for a, b in zip(calls, calls[1:], strict=False))
+    assert np.all(np.diff(calls) >= 0)
     assert len(previews) >= 5
     assert previews[0] < previews[len(previews) // 2] < previews[-1]
 
