@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         result = water_stains(image, sources, terminals, mesh=mesh, color=args.color,
                               color_at=args.color_at, seed=args.seed, progress=progress,
                               **params)
-    inputs = [args.image, args.paths]
+    inputs = [p for p in (args.image, args.paths) if p is not None]
     save(args.out, result.composite, inputs=inputs)
     if args.deposits:
         # 16-bit density, encoded as the layer's alpha 1 - exp(-density) (density = -ln(1 - v)).

@@ -196,7 +196,8 @@ def water_stains(
     report(progress, 0.0, "preparing")
     sim = Simulation.start(luminance(img), source_lines, terminal_lines, grid, params, seed)
     if sim.particles == 0:
-        raise InputError("sources", "source lines on the control mesh", sources)
+        raise InputError("sources", "source lines on the control mesh",
+                         f"{len(source_lines)} line(s) entirely off it")
     while not sim.done:
         sim.advance()
         report(progress, 0.95 * sim.fraction, f"step {sim.step}: {sim.alive} particles flowing")

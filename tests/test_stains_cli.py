@@ -1,0 +1,109 @@
+"""``patina stains``: files in, files out, one-line errors."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import patina
+import pytest
+from patina.cli import main
+from patina.image import load, save
+
+WALL = np.full((60, 80, 3), 0.7, np.float32)
+SVG = """<svg xmlns="http://www.w3.org/2000/svg"
+     xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" width="80" height="60">
+  <path id="source-1" d="M 10 5 H 70"/>
+  <path id="p2" inkscape:label="terminal-low" d="M 0 40 L 80 40"/>
+  <path id="mesh" d="M 2 2 L 78 2 L 78 58 L 2 58 Z"/>
+</svg>"""
+
+
+@pytest.fixture
+def wall(tmp_path):
+    path = tmp_path / "wall.png"
+    save(path, WALL)
+    return path
+
+
+def test_cli_writes_composite_deposits_and_layer(tmp_path, wall):
+    out, dep, lay = tmp_path / "out.png", tmp_path / "d.png", tmp_path / "l.png"
+    code = main(["stains", str(wall), "--source", "10,5 70,5", "--terminal", "0,40 80,40",
+                 "--out", str(out), "--deposits", str(dep), "--layer", str(lay),
+                 "--color", "#203040", "--absorptivity", "0", "--seed", "2", "--quiet"])
+    assert code == 0
+    expected = patina.water_stains(WALL, [np.array([[10.0, 5.0], [70.0, 5.0]])],
+                                   [np.array([[0.0, 40.0], [80.0, 40.0]])], color="#203040",
+                                   absorptivity=0.0, seed=2)
+    raw = cv2.imread(str(dep), cv2.IMREAD_UNCHANGED)
+    assert raw.dtype == np.uint16 and raw.shape == (60, 80)
+    np.testing.assert_allclose(raw / 65535.0, 1 - np.exp(-expected.density), atol=1 / 65535)
+    layer = load(lay)
+    assert layer.shape == (60, 80, 4)
+    np.testing.assert_allclose(layer[:, :, 3], expected.layer[:, :, 3], atol=1 / 255)
+    np.testing.assert_allclose(load(out), expected.composite, atol=1 / 255)
+    assert raw[45:].max() == 0  # below the terminal line
+
+
+def test_cli_reads_roles_from_svg(tmp_path, wall):
+    svg = tmp_path / "paths.svg"
+    svg.write_text(SVG)
+    out = tmp_path / "out.png"
+    assert main(["stains", str(wall), "--paths", str(svg), "--out", str(out), "--quiet",
+                 "--absorptivity", "0", "--deposits", str(tmp_path / "d.png")]) == 0
+    expected = patina.water_stains(WALL, [np.array([[10.0, 5.0], [70.0, 5.0]])],
+                                   [np.array([[0.0, 40.0], [80.0, 40.0]])],
+                                   mesh=[[2, 2], [78, 2], [78, 58], [2, 58]], absorptivity=0.0)
+    np.testing.assert_allclose(load(out), expected.composite, atol=1 / 255)
+    raw = cv2.imread(str(tmp_path / "d.png"), cv2.IMREAD_UNCHANGED)
+    assert raw[:, :2].max() == 0 and raw[45:].max() == 0 and raw.max() > 0
+
+
+def test_cli_color_at_and_parameters(tmp_path, wall):
+    out = tmp_path / "out.png"
+    assert main(["stains", str(wall), "--source", "10,5 70,5", "--out", str(out), "--quiet",
+                 "--color-at", "3,3", "--water-amount", "50", "--particle-size", "2",
+                 "--roughness", "0", "--deposition-amount", "0.5",
+                 "--resolvability", "0.9"]) == 0
+    expected = patina.water_stains(WALL, [np.array([[10.0, 5.0], [70.0, 5.0]])],
+                                   color_at=(3, 3), water_amount=50, particle_size=2,
+                                   roughness=0, deposition_amount=0.5, resolvability=0.9)
+    np.testing.assert_allclose(load(out), expected.composite, atol=1 / 255)
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--source", "10,5 10,5"], "non-zero length"),
+    (["--source", "10,5 95,5"], "inside the 80 x 60 image"),
+    (["--source", "10,5 70,5", "--mesh", "0,0 40,20 60,30 0,59"], "convex quadrilateral"),
+    (["--source", "10,5 70,5", "--mesh", "0,0 40,20 79,40"], "4 corner points"),
+    (["--source", "10,5 70,5", "--absorptivity", "3"], "absorptivity"),
+    (["--source", "10,5 70,5", "--mesh", "10,20 70,20 70,55 10,55"], "on the control mesh"),
+    ([], "at least one source line"),
+])
+def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, wall, capsys, extra, message):
+    out = tmp_path / "out.png"
+    assert main(["stains", str(wall), "--out", str(out), "--quiet", *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("patina stains: error:") and message in err
+    assert err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_cli_refuses_to_overwrite_its_input(wall, capsys):
+    assert main(["stains", str(wall), "--source", "10,5 70,5", "--out", str(wall),
+                 "--quiet"]) == 2
+    assert "patina stains: error:" in capsys.readouterr().err
+    np.testing.assert_allclose(load(wall), WALL, atol=1 / 255)
+
+
+def test_demo_panels_show_stains():
+    from patina.commands import stains
+
+    panels = stains.demo()
+    assert [title for title, _ in panels] == [s[0] for s in stains.demo_scenes()]
+    titles = " ".join(t for t, _ in panels)
+    assert "mesh" in titles
+    for (_, sample, _), (_, panel) in zip(stains.demo_scenes(), panels, strict=True):
+        original = patina.samples.load_sample(sample)
+        assert panel.shape == original.shape
+        changed = np.abs(panel - original).max(axis=2) > 0.02
+        assert 0.01 < changed.mean() < 0.6
