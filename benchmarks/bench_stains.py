@@ -3,8 +3,8 @@
 The thesis (§3.3, Fig. 3.15) gives 0.35, 3.5 and 9.9 s for one simulation at
 256 x 192, 500 x 375 and 1024 x 768 (C++, Xeon 2.66 GHz). Patina runs the same
 sizes with the default parameters and a source line across the top of a wall
-photo: ``--data DIR`` reads ``DIR/photos/walls/friends_by_Aitzol_Berasategi.jpg``
-(weathered wooden walls), else scikit-image's brick is used.
+photo: ``--data DIR`` reads ``DIR/photos/walls/raw-cement-block.jpg``
+(a cement-block wall, 640 x 480), else scikit-image's brick is used.
 
     make bench BENCH_ARGS="stains --data /work/shared/data"
 """
@@ -31,7 +31,7 @@ from patina.stains.mesh import identity_grid
 from patina.stains.simulate import Simulation
 
 THESIS = {(256, 192): 0.35, (500, 375): 3.5, (1024, 768): 9.9}
-WALL = "photos/walls/friends_by_Aitzol_Berasategi.jpg"
+WALL = "photos/walls/raw-cement-block.jpg"
 
 # Run in a fresh interpreter: peak RSS of one water_stains call on a large image.
 _MEMORY_SCRIPT = """
