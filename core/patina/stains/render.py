@@ -18,14 +18,13 @@ def parse_color(color: object, name: str = "color") -> np.ndarray:
     """A hex string ``#rrggbb`` / ``#rgb`` or an RGB triple in [0, 1] -> (3,) float32."""
     if isinstance(color, str):
         text = color.strip().lstrip("#")
-        if len(text) == 3:
-            text = "".join(c * 2 for c in text)
         try:
-            if len(text) != 6:
-                raise ValueError
-            return np.array([int(text[i:i + 2], 16) for i in (0, 2, 4)], np.float32) / 255.0
+            raw = bytes.fromhex("".join(c * 2 for c in text) if len(text) == 3 else text)
         except ValueError:
-            raise InputError(name, "a hex colour like '#4b3f30'", color) from None
+            raw = b""
+        if len(raw) != 3:
+            raise InputError(name, "a hex colour like '#4b3f30'", color)
+        return np.frombuffer(raw, np.uint8).astype(np.float32) / 255.0
     try:
         rgb = np.asarray(color, dtype=np.float64)
     except (TypeError, ValueError):

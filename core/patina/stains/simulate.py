@@ -82,6 +82,10 @@ def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
     hu, wu = m_x.shape
     height, width = density.shape
     k_s = 1.0 - k_d
+    side = 2 * int(np.ceil(max(radius0, 0.5) + 0.5)) + 1  # rho <= 1 bounds every footprint
+    foot_y = np.empty(side * side, np.int64)
+    foot_x = np.empty(side * side, np.int64)
+    foot_k = np.empty(side * side, np.float64)
     for s in range(nsteps):
         t = step0 + s
         for i in range(n):
@@ -117,24 +121,24 @@ def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
             x_hi = min(int(np.floor(x + reach)), width - 1)
             y_lo = max(int(np.ceil(y - reach)), 0)
             y_hi = min(int(np.floor(y + reach)), height - 1)
-            # Pass 1: footprint weight and mean wetness (drying lazily: I_sun of Eq. 3.2).
+            # Footprint: pixels on the mesh within reach, weight 1 inside the disc, an
+            # anti-aliased rim; the wall's wetness dries lazily here (I_sun of Eq. 3.2).
+            nk = 0
             k_sum = 0.0
             w_sum = 0.0
             for py in range(y_lo, y_hi + 1):
                 for px in range(x_lo, x_hi + 1):
-                    if domain[py, px] == 0:
+                    k = min(1.0, reach - np.sqrt((px - x) ** 2 + (py - y) ** 2))
+                    if k <= 0.0 or domain[py, px] == 0:
                         continue
-                    d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
-                    k = min(1.0, reach - d)
-                    if k <= 0.0:
-                        continue
-                    wet = water[py, px] - drying * (t - water_step[py, px])
-                    wet = max(wet, 0.0)
+                    wet = max(0.0, water[py, px] - drying * (t - water_step[py, px]))
                     water[py, px] = wet
                     water_step[py, px] = t
+                    foot_y[nk], foot_x[nk], foot_k[nk] = py, px, k
+                    nk += 1
                     k_sum += k
                     w_sum += k * wet
-            if k_sum <= 0.0:
+            if nk == 0:
                 alive[i] = 0
                 continue
             # Eq. 3.1 without A/m: dm/dt = -k_a (a - w) / a.
@@ -142,34 +146,18 @@ def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
             mass[i] -= dm
             drop = k_s * carried[i] * dt          # Eq. 3.3: -k_S S
             lay = amount * r_here * dt            # Eq. 3.4: + I_D, scaled by rho
-            dying = mass[i] < MASS_MIN
             picked = 0.0
-            # Pass 2: Eq. 3.2 (water into the wall) and Eqs. 3.3-3.4 (deposit exchange).
-            for py in range(y_lo, y_hi + 1):
-                for px in range(x_lo, x_hi + 1):
-                    if domain[py, px] == 0:
-                        continue
-                    d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
-                    k = min(1.0, reach - d)
-                    if k <= 0.0:
-                        continue
-                    water[py, px] += dm * k / k_sum
-                    here = density[py, px]
-                    pick = k_d * dt * k * here
-                    picked += pick
-                    here += (drop / k_sum + lay) * k - pick
-                    density[py, px] = here
+            for q in range(nk):
+                py, px, k = foot_y[q], foot_x[q], foot_k[q]
+                water[py, px] += dm * k / k_sum    # Eq. 3.2 without m/A: the wall absorbs dm
+                pick = k_d * dt * k * density[py, px]   # Eq. 3.3-3.4: + k_D D into the water
+                picked += pick
+                density[py, px] += (drop / k_sum + lay) * k - pick
             carried[i] += picked - drop
-            if dying:
+            if mass[i] < MASS_MIN:
                 # Removed (§3.2.1): the deposit it still carries stays where it stopped.
-                for py in range(y_lo, y_hi + 1):
-                    for px in range(x_lo, x_hi + 1):
-                        if domain[py, px] == 0:
-                            continue
-                        d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
-                        k = min(1.0, reach - d)
-                        if k > 0.0:
-                            density[py, px] += carried[i] * k / k_sum
+                for q in range(nk):
+                    density[foot_y[q], foot_x[q]] += carried[i] * foot_k[q] / k_sum
                 carried[i] = 0.0
                 alive[i] = 0
     count = 0
