@@ -96,7 +96,7 @@ def test_bad_image():
 def test_parameter_defaults_documented():
     p = patina.StainParameters()
     assert (p.water_amount, p.particle_size, p.absorptivity, p.roughness,
-            p.deposition_amount, p.resolvability) == (300.0, 0.5, 0.3, 5.0, 0.1, 0.3)
+            p.deposition_amount, p.resolvability) == (600.0, 0.5, 0.2, 5.0, 0.15, 0.3)
     for name in ("water_amount", "particle_size", "absorptivity", "roughness",
                  "deposition_amount", "resolvability"):
         assert name in patina.StainParameters.__doc__

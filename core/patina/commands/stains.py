@@ -124,16 +124,17 @@ def register(sub) -> None:
 
 
 def demo_scenes() -> list[tuple[str, str, dict]]:
-    """(title, sample, water_stains keywords) of the demo: plain, then under a mesh."""
+    """The demo's (title, sample, water_stains keywords), with the default parameters."""
+    tower = [np.array([[150.0, 540.0], [490.0, 540.0]])]
     return [
         ("stains: cement blocks", "cement_blocks",
          {"sources": [np.array([[150.0, 215.0], [575.0, 200.0]])],
-          "terminals": [np.array([[100.0, 420.0], [600.0, 420.0]])], "water_amount": 500}),
-        ("stains: lighthouse", "lighthouse",
-         {"sources": [np.array([[150.0, 540.0], [490.0, 540.0]])], "water_amount": 500}),
-        ("stains: lighthouse, mesh", "lighthouse",
-         {"sources": [np.array([[150.0, 540.0], [490.0, 540.0]])], "water_amount": 500,
-          "mesh": [[145.0, 520.0], [495.0, 520.0], [530.0, 959.0], [110.0, 959.0]]}),
+          "terminals": [np.array([[100.0, 420.0], [600.0, 420.0]])]}),
+        ("stains: lighthouse", "lighthouse", {"sources": tower}),
+        # The tower narrows upwards, as a wall seen from below recedes: the mesh follows it.
+        ("stains: lighthouse, perspective mesh", "lighthouse",
+         {"sources": tower, "mesh": [[145.0, 520.0], [495.0, 520.0], [530.0, 959.0],
+                                     [110.0, 959.0]]}),
     ]
 
 

@@ -119,7 +119,9 @@ def water_stains(
         The photograph, float in [0, 1] or 8/16-bit integers. Not modified.
     sources : sequence of (N, 2) array_like
         Source lines, polylines of (x, y) pixel coordinates inside the
-        image; particles start at random points along them (§3.1.1).
+        image (x, y in [-0.5, W - 0.5] x [-0.5, H - 0.5]); particles start at
+        random points along them (§3.1.1). A single (N, 2) ndarray is taken
+        as one line.
     terminals : sequence of (N, 2) array_like, optional
         Terminal lines: a particle is removed when its footprint touches
         one. They may extend beyond the image.

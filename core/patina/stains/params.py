@@ -42,7 +42,7 @@ class StainParameters:
 
     Parameters
     ----------
-    water_amount : float, in [1, 10000], default 300
+    water_amount : float, in [1, 10000], default 600
         Water Amount: particles emitted per source-line length equal to the
         image's longer side (a line across a square image's width emits this
         many). More particles give more, and more complex, streaks (Fig. 3.3).
@@ -50,7 +50,7 @@ class StainParameters:
         Particle Size: the particle's diameter in percent of the image's
         longer side (a 1024 x 768 image gets 5-pixel particles by default);
         multiplied by rho (Eq. 3.11) under a control mesh (Fig. 3.4).
-    absorptivity : float, in [0, 1], default 0.3
+    absorptivity : float, in [0, 1], default 0.2
         Absorptivity k_a of Eq. 3.1: the rate at which a particle's mass
         soaks into the wall. At 1 a particle on a dry wall travels about a
         tenth of the image's longer side (less for lighter droplets); at 0 it flows
@@ -59,7 +59,7 @@ class StainParameters:
         Surface Roughness r of Eqs. 3.5-3.7 (r_max = 10): how strongly the
         luminance variations of the photograph slow and scatter particles;
         larger values collect more deposits in cracks and joints (Fig. 3.6).
-    deposition_amount : float, in [0, 1], default 0.1
+    deposition_amount : float, in [0, 1], default 0.15
         Deposition Amount I_D of Eq. 3.4: deposit laid down under a particle
         per step; one particle passing once leaves a density of about
         2 I_D at the centre of its track. Larger values give thicker stains
@@ -70,11 +70,11 @@ class StainParameters:
         on; larger values blur the stain downwards (Fig. 3.8).
     """
 
-    water_amount: float = 300.0
+    water_amount: float = 600.0
     particle_size: float = 0.5
-    absorptivity: float = 0.3
+    absorptivity: float = 0.2
     roughness: float = 5.0
-    deposition_amount: float = 0.1
+    deposition_amount: float = 0.15
     resolvability: float = 0.3
 
     def __post_init__(self) -> None:
