@@ -113,6 +113,13 @@ def main(argv: list[str]) -> None:
         best, result = timeit(lambda i=img, w=w, h=h: patina.water_stains(i, source(w, h)),
                               repeat=args.repeat)
         rows.append((f"{w} x {h}", thesis, best, thesis / best, result.particles, result.steps))
+    w, h = 1024, 768
+    img = cv2.resize(photo, (w, h), interpolation=cv2.INTER_AREA)
+    mesh = [[0.05 * w, 0.02 * h], [0.95 * w, 0.12 * h], [0.95 * w, 0.88 * h], [0.05 * w, 0.98 * h]]
+    best, result = timeit(lambda: patina.water_stains(img, source(w, h), mesh=mesh),
+                          repeat=args.repeat)
+    rows.append((f"{w} x {h}, perspective mesh", THESIS[(w, h)], best, THESIS[(w, h)] / best,
+                 result.particles, result.steps))
     print_table(f"Water-flow stains, one simulation, default parameters ({name}); seconds",
                 ["size", "thesis s", "patina s", "thesis / patina", "particles", "steps"], rows,
                 note="thesis: Fig. 3.15, C++ on a Xeon 2.66 GHz; patina: best of "

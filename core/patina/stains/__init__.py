@@ -131,6 +131,9 @@ def water_stains(
         row (top row first, each row left to right). Gravity runs from its
         top row to its bottom row; particles leaving it are removed. None
         (default): the image's own pixel grid, gravity straight down.
+        ``patina.stains.mesh.control_points(corners, (H, W))`` gives the 16
+        points that 4 corners imply (the homography of the default grid), to
+        move individually and pass back.
     water_amount, particle_size, absorptivity, roughness, deposition_amount, resolvability
         The six parameters; see :class:`StainParameters` for meaning,
         ranges and defaults.

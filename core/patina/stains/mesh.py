@@ -228,20 +228,16 @@ def mesh_grid(ctrl: np.ndarray, height: int, width: int) -> ParameterGrid:
     limit = _MAX_GRID_FACTOR * max(height, width)
     wu = int(min(limit, max(2, np.ceil(row_len) + 1)))
     hu = int(min(limit, max(2, np.ceil(col_len) + 1)))
-    u = np.linspace(0.0, 1.0, wu)
-    v = np.linspace(0.0, 1.0, hu)
-    map_xy = np.empty((hu, wu, 2), np.float32)
-    jac = np.empty((hu, wu, 4), np.float32)
-    for j0 in range(0, hu, 256):  # in bands, to bound the temporaries
-        vb = v[j0:j0 + 256]
-        ub, vb = (a.ravel() for a in np.meshgrid(u, vb))
-        s, s_u, s_v = evaluate(ctrl, ub, vb)
-        rows = len(s) // wu
-        map_xy[j0:j0 + rows] = s.reshape(rows, wu, 2)
-        # Eq. 3.10 in pixels per grid cell: d(x, y)/d(pu, pv) = d(x, y)/d(u, v) / (cells - 1).
-        block = np.stack([s_u[:, 0] / (wu - 1), s_v[:, 0] / (hu - 1),
-                          s_u[:, 1] / (wu - 1), s_v[:, 1] / (hu - 1)], axis=1)
-        jac[j0:j0 + rows] = block.reshape(rows, wu, 4)
+    bu, du = _basis(np.linspace(0.0, 1.0, wu))
+    bv, dv = _basis(np.linspace(0.0, 1.0, hu))
+    # Eq. 3.8 on the whole grid, separably: S[a, b] = sum_j sum_i B_j(v_a) B_i(u_b) b_ji.
+    map_xy = np.einsum("aj,bi,jic->abc", bv, bu, ctrl, optimize=True).astype(np.float32)
+    s_u = np.einsum("aj,bi,jic->abc", bv, du, ctrl, optimize=True) / (wu - 1)
+    s_v = np.einsum("aj,bi,jic->abc", dv, bu, ctrl, optimize=True) / (hu - 1)
+    # Eq. 3.10 in pixels per grid cell: d(x, y)/d(pu, pv) = d(x, y)/d(u, v) / (cells - 1).
+    jac = np.stack([s_u[..., 0], s_v[..., 0], s_u[..., 1], s_v[..., 1]], axis=-1)
+    jac = jac.astype(np.float32)
+    del s_u, s_v
     det = np.abs(jac[:, :, 0] * jac[:, :, 3] - jac[:, :, 1] * jac[:, :, 2])
     rho = (det / det.max()).astype(np.float32)  # Eq. 3.11
     b = np.linspace(0.0, 1.0, _BOUNDARY_SAMPLES)

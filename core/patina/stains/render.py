@@ -58,12 +58,11 @@ def stain_layer(density: np.ndarray, color: np.ndarray) -> np.ndarray:
     Put over the untouched photograph with normal ("over") blending, it
     gives :func:`composite`'s result.
     """
+    alpha = np.exp(-density)
+    np.subtract(1.0, alpha, out=alpha)
     layer = np.empty((*density.shape, 4), np.float32)
     layer[:, :, :3] = color
-    alpha = layer[:, :, 3]
-    np.negative(density, out=alpha)
-    np.exp(alpha, out=alpha)
-    np.subtract(1.0, alpha, out=alpha)
+    layer[:, :, 3] = alpha
     return layer
 
 
