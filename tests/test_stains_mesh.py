@@ -98,9 +98,14 @@ def test_no_deposit_outside_the_mesh():
     mesh = [[60.0, 30.0], [340.0, 40.0], [330.0, 120.0], [70.0, 110.0]]
     result = patina.water_stains(FLAT, [np.array([[50.0, 35.0], [350.0, 35.0]])], mesh=mesh,
                                  absorptivity=0.0, roughness=10.0, particle_size=2.0)
-    inside = mesh_grid(control_points(mesh, (200, 400)), 200, 400).domain.astype(bool)
-    assert result.density[inside].max() > 0.3
-    assert result.density[~inside].max() == 0
+    # With 4 corners the patch's edges are straight (collinear boundary control points), so
+    # the mesh covers the quadrilateral: only pixels it overlaps (centre within 1 px) get any.
+    quad = np.array(mesh, np.float32).reshape(-1, 1, 2)
+    ys, xs = np.nonzero(result.density)
+    distance = np.array([cv2.pointPolygonTest(quad, (float(x), float(y)), True)
+                         for x, y in zip(xs, ys, strict=True)])
+    assert distance.min() > -1.0
+    assert result.density.max() > 0.3
     # Particles run to the bottom edge of the mesh and stop there.
     assert result.density[100:110].max() > 0 and result.density[125:].max() == 0
 
