@@ -23,6 +23,16 @@ w and D. The wall quantities live on image pixels and are exchanged over the
 particle's footprint, a disc of radius ``rho * particle radius`` with an
 anti-aliased rim. The kernel runs the particles in a fixed order, so a seed
 gives one result.
+
+Where the thesis gives no values (constants in :mod:`.params`): droplets
+start with random masses in ``MASS_START`` at random times during the first
+quarter of an image side's worth of steps (rain does not arrive at once, and
+later drops find the wall already wet); the deposit exchange of Eqs. 3.3-3.4
+runs with a time step of one particle radius travelled, so that a pass leaves
+the same density at any resolution; the wall saturates at ``SATURATION``
+particle masses per footprint and dries (I_sun) in ``DRYING_STEPS`` image
+sides of steps. A particle that leaves the image or mesh, or meets a terminal
+line, takes its load with it.
 """
 
 from __future__ import annotations
@@ -77,7 +87,15 @@ def _node(shape_h, shape_w, pu, pv):
 def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
              m_x, m_y, jac, rho, domain, term_dist, density, water, water_step,
              radius0, roughness, k_abs, k_d, amount, dt, saturation, drying):
-    """Run ``nsteps`` time steps from ``step0`` for every particle; returns how many live."""
+    """Run ``nsteps`` time steps from ``step0`` for every particle; returns how many live.
+
+    Particle arrays (n = particles) are updated in place: ``pos_p`` (n, 2)
+    grid position, ``pos_x`` (n, 2) image position, ``vel`` (n, 2) cells per
+    step, ``mass``, ``carried`` (S), ``alive`` (1 or 0), ``start`` (first
+    step). ``xi`` is (nsteps, n) in [-1, 1]. Wall fields on image pixels,
+    also in place: ``density`` (D), ``water`` (w), ``water_step`` (step of
+    w's last drying update).
+    """
     n = pos_p.shape[0]
     hu, wu = m_x.shape
     height, width = density.shape
