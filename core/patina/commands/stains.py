@@ -27,9 +27,10 @@ _OPTIONS = {
 def _point(text: str) -> tuple[float, float]:
     """argparse type: ``X,Y``."""
     try:
-        return tuple(parse_polyline(text + " " + text, "point")[0])
-    except InputError as err:
-        raise argparse.ArgumentTypeError(f"expected X,Y, got {text!r}") from err
+        x, y = (float(v) for v in text.replace(",", " ").split())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y, got {text!r}") from None
+    return x, y
 
 
 def mesh_points(lines: list[np.ndarray]) -> np.ndarray:
