@@ -126,7 +126,7 @@ def register(sub) -> None:
 
 def demo_scenes() -> list[tuple[str, str, dict]]:
     """The demo's (title, sample, water_stains keywords), with the default parameters."""
-    tower = [np.array([[150.0, 540.0], [490.0, 540.0]])]
+    tower = [np.array([[165.0, 560.0], [478.0, 560.0]])]  # under the lighthouse's gallery
     return [
         ("stains: cement blocks", "cement_blocks",
          {"sources": [np.array([[150.0, 215.0], [575.0, 200.0]])],
@@ -134,8 +134,8 @@ def demo_scenes() -> list[tuple[str, str, dict]]:
         ("stains: lighthouse", "lighthouse", {"sources": tower}),
         # The tower narrows upwards, as a wall seen from below recedes: the mesh follows it.
         ("stains: lighthouse, perspective mesh", "lighthouse",
-         {"sources": tower, "mesh": [[145.0, 520.0], [495.0, 520.0], [530.0, 959.0],
-                                     [110.0, 959.0]]}),
+         {"sources": tower, "mesh": [[161.0, 545.0], [483.0, 545.0], [530.0, 959.0],
+                                     [121.0, 959.0]]}),
     ]
 
 
