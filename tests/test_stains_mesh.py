@@ -72,7 +72,8 @@ def test_to_grid_inverts_the_patch():
     assert inside.all()
     hu, wu = grid.shape
     np.testing.assert_allclose(cells / [wu - 1, hu - 1], uv, atol=1e-6)
-    _, outside = grid.to_grid(np.array([[5.0, 5.0], [395.0, 195.0]]))
+    far = np.array([[5.0, 5.0], [395.0, 195.0], [-400.0, -200.0], [800.0, 400.0], [200.0, 1e4]])
+    _, outside = grid.to_grid(far)
     assert not outside.any()
 
 

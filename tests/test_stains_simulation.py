@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import patina
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from patina.samples import load_sample
 
 FLAT = np.full((128, 192, 3), 0.6, np.float32)
@@ -185,3 +187,22 @@ def test_color_and_color_at():
     np.testing.assert_allclose(hexed.color, [0x33 / 255, 0x66 / 255, 0x99 / 255], atol=1e-6)
     default = patina.water_stains(img, TOP)
     np.testing.assert_allclose(default.color * 255, [0x4B, 0x3F, 0x30], atol=1e-3)
+
+
+@settings(max_examples=25, deadline=None)
+@given(water=st.floats(1, 2000), size=st.floats(0.05, 5), k_a=st.floats(0, 1),
+       r=st.floats(0, 10), i_d=st.floats(0, 1), k_d=st.floats(0, 1),
+       seed=st.integers(0, 2**32), corner=st.floats(0, 10))
+def test_invariants_over_the_parameter_ranges(water, size, k_a, r, i_d, k_d, seed, corner):
+    rng = np.random.default_rng(seed)
+    photo = rng.random((40, 56, 3), dtype=np.float32)
+    mesh = [[corner, 0.0], [55.0, corner], [55.0, 39.0 - corner], [0.0, 39.0]]
+    result = patina.water_stains(photo, [np.array([[28.0, 12.0], [50.0, 13.0]])], mesh=mesh,
+                                 water_amount=water, particle_size=size, absorptivity=k_a,
+                                 roughness=r, deposition_amount=i_d, resolvability=k_d, seed=seed)
+    assert np.all(np.isfinite(result.density)) and result.density.min() >= 0
+    assert 0 <= result.composite.min() and result.composite.max() <= 1
+    clean = result.density == 0
+    np.testing.assert_array_equal(result.composite[clean], photo[clean])
+    if i_d == 0:
+        assert result.density.max() == 0

@@ -65,9 +65,12 @@ def evaluate(ctrl: np.ndarray, u: np.ndarray, v: np.ndarray
     """
     bu, du = _basis(np.asarray(u, dtype=np.float64))
     bv, dv = _basis(np.asarray(v, dtype=np.float64))
-    point = np.einsum("nj,ni,jic->nc", bv, bu, ctrl)
-    s_u = np.einsum("nj,ni,jic->nc", bv, du, ctrl)
-    s_v = np.einsum("nj,ni,jic->nc", dv, bu, ctrl)
+    rows = ctrl.transpose(1, 0, 2).reshape(4, 8)  # [i, (j, c)]
+    along_u = (bu @ rows).reshape(-1, 4, 2)       # sum_i B_i(u) b_ji, per j
+    d_along_u = (du @ rows).reshape(-1, 4, 2)
+    point = np.einsum("nj,njc->nc", bv, along_u)
+    s_u = np.einsum("nj,njc->nc", bv, d_along_u)
+    s_v = np.einsum("nj,njc->nc", dv, along_u)
     return point, s_u, s_v
 
 
@@ -197,9 +200,12 @@ class ParameterGrid:
             s, s_u, s_v = evaluate(self.ctrl, uv[:, 0], uv[:, 1])
             r = points - s
             det = s_u[:, 0] * s_v[:, 1] - s_u[:, 1] * s_v[:, 0]
-            du = (s_v[:, 1] * r[:, 0] - s_v[:, 0] * r[:, 1]) / det
-            dv = (s_u[:, 0] * r[:, 1] - s_u[:, 1] * r[:, 0]) / det
-            uv = np.clip(uv + np.stack([du, dv], axis=1), -0.5, 1.5)
+            det[np.abs(det) < 1e-12] = np.nan  # folded extrapolation: such points are off
+            step = np.stack([s_v[:, 1] * r[:, 0] - s_v[:, 0] * r[:, 1],
+                             s_u[:, 0] * r[:, 1] - s_u[:, 1] * r[:, 0]], axis=1) / det[:, None]
+            uv = np.clip(uv + step, -0.5, 1.5)
+            if not np.any(np.abs(step) >= 1e-12):  # converged (NaN: given up)
+                break
         residual = np.linalg.norm(points - evaluate(self.ctrl, uv[:, 0], uv[:, 1])[0], axis=1)
         inside = np.all((uv >= 0) & (uv <= 1), axis=1) & (residual < 0.05)
         return uv * np.array([wu - 1, hu - 1]), inside

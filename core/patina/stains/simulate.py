@@ -196,21 +196,25 @@ def _terminal_distance(terminals: Sequence[np.ndarray], shape: tuple[int, int]) 
 
 def _emit(sources: Sequence[np.ndarray], count: int, grid: ParameterGrid,
           rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """``count`` random points along the source lines (uniform in arc length) on the mesh.
+    """Random points along the source lines (uniform in arc length) on the mesh.
 
-    Returns their image positions (n, 2) and grid positions (n, 2); points
-    off the mesh are dropped.
+    ``count`` is for the whole length; where part of the lines lies off the
+    mesh, that share of the particles is not emitted. Returns the image
+    positions (n, 2) and grid positions (n, 2) of the n emitted particles.
     """
     segments = np.concatenate([np.stack([s[:-1], s[1:]], axis=1) for s in sources])
     lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
-    where = rng.random(count) * lengths.sum()
-    index = np.minimum(np.searchsorted(np.cumsum(lengths), where, side="right"),
-                       len(segments) - 1)
-    offset = where - (np.cumsum(lengths) - lengths)[index]
-    frac = np.clip(offset / np.maximum(lengths[index], 1e-12), 0.0, 1.0)[:, None]
+    ends = np.cumsum(lengths)
+    candidates = max(4 * count, 256)  # to measure the share of the lines on the mesh
+    where = rng.random(candidates) * ends[-1]
+    index = np.minimum(np.searchsorted(ends, where, side="right"), len(segments) - 1)
+    frac = np.clip((where - (ends - lengths)[index]) / np.maximum(lengths[index], 1e-12),
+                   0.0, 1.0)[:, None]
     points = segments[index, 0] + frac * (segments[index, 1] - segments[index, 0])
     grid_points, inside = grid.to_grid(points)
-    return points[inside], grid_points[inside]
+    share = inside.mean()
+    keep = np.flatnonzero(inside)[:max(1, round(count * share)) if share > 0 else 0]
+    return points[keep], grid_points[keep]
 
 
 @dataclass(eq=False)
