@@ -130,3 +130,13 @@ def test_streaks_narrower_and_fainter_where_rho_is_small():
     plain = patina.water_stains(FLAT, [left, right], particle_size=3.0, water_amount=10000)
     pl, pr = plain.density[70, :200], plain.density[70, 200:]
     np.testing.assert_allclose(pr.sum() / pr.max(), pl.sum() / pl.max(), rtol=0.05)
+
+
+def test_only_the_part_of_a_source_on_the_mesh_emits():
+    mesh = [[100.0, 20.0], [300.0, 20.0], [300.0, 180.0], [100.0, 180.0]]
+    line = [np.array([[0.0, 40.0], [399.0, 40.0]])]  # half of it lies on the mesh
+    full = patina.water_stains(FLAT, line, water_amount=2000)
+    half = patina.water_stains(FLAT, line, mesh=mesh, water_amount=2000)
+    assert full.particles == round(2000 * 399 / 400)
+    assert abs(half.particles / full.particles - 0.5) < 0.03
+    assert half.density[:, :99].max() == 0 and half.density[:, 302:].max() == 0
