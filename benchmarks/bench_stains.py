@@ -115,7 +115,7 @@ def main(argv: list[str]) -> None:
         rows.append((f"{w} x {h}", thesis, best, thesis / best, result.particles, result.steps))
     w, h = 1024, 768
     img = cv2.resize(photo, (w, h), interpolation=cv2.INTER_AREA)
-    mesh = [[0.05 * w, 0.02 * h], [0.95 * w, 0.12 * h], [0.95 * w, 0.88 * h], [0.05 * w, 0.98 * h]]
+    mesh = [[0.02 * w, 0.01 * h], [0.98 * w, 0.04 * h], [0.98 * w, 0.8 * h], [0.02 * w, 0.99 * h]]
     best, result = timeit(lambda: patina.water_stains(img, source(w, h), mesh=mesh),
                           repeat=args.repeat)
     rows.append((f"{w} x {h}, perspective mesh", THESIS[(w, h)], best, THESIS[(w, h)] / best,

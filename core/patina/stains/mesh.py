@@ -196,6 +196,7 @@ class ParameterGrid:
         unit = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float32)
         inverse = cv2.getPerspectiveTransform(corners, unit).astype(np.float64)
         uv = cv2.perspectiveTransform(points.reshape(1, -1, 2), inverse).reshape(-1, 2)
+        uv = np.clip(np.nan_to_num(uv, nan=0.5), -0.5, 1.5)  # beyond the horizon: clipped
         for _ in range(30):
             s, s_u, s_v = evaluate(self.ctrl, uv[:, 0], uv[:, 1])
             r = points - s
