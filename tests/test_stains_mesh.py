@@ -75,6 +75,13 @@ def test_to_grid_inverts_the_patch():
     far = np.array([[5.0, 5.0], [395.0, 195.0], [-400.0, -200.0], [800.0, 400.0], [200.0, 1e4]])
     _, outside = grid.to_grid(far)
     assert not outside.any()
+    # Points everywhere, the homography's horizon included: no warning, only points on it.
+    sweep = np.stack(np.meshgrid(np.linspace(-2000, 5000, 40), np.linspace(-2000, 2000, 40)),
+                     -1).reshape(-1, 2)
+    cells, on = grid.to_grid(sweep)
+    assert np.isfinite(cells[on]).all()
+    np.testing.assert_allclose(evaluate(ctrl, *(cells[on] / [wu - 1, hu - 1]).T)[0], sweep[on],
+                               atol=0.05)
 
 
 def test_incremental_positions_follow_the_patch():
