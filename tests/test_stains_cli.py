@@ -107,3 +107,16 @@ def test_demo_panels_show_stains():
         assert panel.shape == original.shape
         changed = np.abs(panel - original).max(axis=2) > 0.02
         assert 0.01 < changed.mean() < 0.6
+
+
+def test_cli_mesh_of_sixteen_points(tmp_path, wall):
+    grid = np.stack(np.meshgrid(np.linspace(2, 78, 4), np.linspace(2, 58, 4)), -1).reshape(16, 2)
+    grid[5] += [4.0, 0.0]  # one inner point moved on its own
+    text = " ".join(f"{x:g},{y:g}" for x, y in grid)
+    out = tmp_path / "out.png"
+    assert main(["stains", str(wall), "--source", "10,5 70,5", "--mesh", text, "--out",
+                 str(out), "--quiet"]) == 0
+    expected = patina.water_stains(WALL, [np.array([[10.0, 5.0], [70.0, 5.0]])], mesh=grid)
+    np.testing.assert_allclose(load(out), expected.composite, atol=1 / 255)
+    plain = patina.water_stains(WALL, [np.array([[10.0, 5.0], [70.0, 5.0]])])
+    assert np.abs(plain.density - expected.density).max() > 0.05
