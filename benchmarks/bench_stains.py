@@ -22,8 +22,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import patina
 from _common import print_table, timeit
+
+import patina
 from patina.image import load, luminance
 from patina.samples import load_sample
 from patina.stains import StainParameters

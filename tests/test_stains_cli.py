@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import patina
 import pytest
+
+import patina
 from patina.cli import main
 from patina.image import load, save
 

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import patina
 import pytest
+
+import patina
 
 IMG = np.full((60, 80, 3), 0.5, np.float32)
 LINE = [np.array([[10.0, 5.0], [70.0, 5.0]])]

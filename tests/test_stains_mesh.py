@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import patina
 import pytest
+
+import patina
 from patina.stains.mesh import control_points, evaluate, identity_grid, mesh_grid
 
 FLAT = np.full((200, 400, 3), 0.6, np.float32)

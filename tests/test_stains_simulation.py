@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-import patina
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import patina
 from patina.samples import load_sample
 
 FLAT = np.full((128, 192, 3), 0.6, np.float32)
