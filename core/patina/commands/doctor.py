@@ -17,7 +17,9 @@ def plugin_dirs() -> dict[str, Path]:
     """Where ``patina install-plugin`` would put each host's plug-in for this user."""
     config = Path(os.environ.get("XDG_CONFIG_HOME", Path.home() / ".config"))
     data = Path(os.environ.get("XDG_DATA_HOME", Path.home() / ".local" / "share"))
-    return {"gimp": config / "GIMP" / "3.0" / "plug-ins", "krita": data / "krita" / "pykrita"}
+    gimp = Path(os.environ["GIMP3_DIRECTORY"]) if os.environ.get("GIMP3_DIRECTORY") else \
+        config / "GIMP" / "3.0"
+    return {"gimp": gimp / "plug-ins", "krita": data / "krita" / "pykrita"}
 
 
 def report() -> list[tuple[str, str]]:
@@ -41,9 +43,13 @@ def report() -> list[tuple[str, str]]:
     except ImportError:
         gpu = "unknown (no torch)"
     rows.append(("gpu", gpu))
+    from .install_plugin import gimp_report
+
     for host, folder in plugin_dirs().items():
         state = "exists" if folder.is_dir() else "not created yet"
         rows.append((f"{host} plug-ins", f"{folder} ({state})"))
+        if host == "gimp":
+            rows.extend(gimp_report(folder))
     return rows
 
 

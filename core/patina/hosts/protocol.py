@@ -1,0 +1,240 @@
+"""The values a host and a job exchange: rasters, requests, results, errors.
+
+A host hands a :class:`Request` (the job's name, its parameters and its
+inputs: rasters aligned with the image layer and polylines in that layer's
+pixel coordinates) and gets a :class:`Result` (layers to add above the
+source, a selection to set). Rasters are raw row-major bytes with a shape and
+a dtype, so a host reads and writes them without numpy; on disk they are .npy
+files (:func:`write_npy`, :func:`read_npy`), which numpy reads as they are.
+
+Standard-library only, like the rest of the host-neutral protocol.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["JobCancelled", "JobError", "Raster", "Request", "Result", "load_request", "load_result",
+           "parse_line", "progress_line", "read_npy", "save_request", "save_result", "write_npy"]
+
+#: numpy dtype strings a raster may have, with their item sizes.
+DTYPES = {"<f4": 4, "<f8": 8, "|u1": 1, "<u2": 2}
+_MAGIC = b"\x93NUMPY"
+
+
+class JobError(Exception):
+    """A job cannot run on what the host gave it; the message is for the user."""
+
+
+class JobCancelled(Exception):
+    """The user cancelled the job; nothing was changed."""
+
+
+@dataclass(frozen=True)
+class Raster:
+    """Pixels as raw bytes: ``height`` rows of ``width`` pixels of ``channels`` values.
+
+    Attributes
+    ----------
+    data : bytes
+        Row-major, channels last, little-endian values of ``dtype``.
+    height, width, channels : int
+        The shape; a mask has one channel.
+    dtype : str
+        A key of :data:`DTYPES`: ``<f4`` (float32, values in [0, 1]), ``<f8``,
+        ``|u1`` (8 bits) or ``<u2`` (16 bits).
+    """
+
+    data: bytes
+    height: int
+    width: int
+    channels: int
+    dtype: str = "<f4"
+
+    def __post_init__(self) -> None:
+        if self.dtype not in DTYPES:
+            raise JobError(f"raster: unsupported value type {self.dtype!r}")
+        expected = self.height * self.width * self.channels * DTYPES[self.dtype]
+        if len(self.data) != expected:
+            raise JobError(f"raster: {len(self.data)} bytes for a {self.width} x {self.height} "
+                           f"x {self.channels} {self.dtype} raster ({expected} expected)")
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (self.height, self.width, self.channels)
+
+    def is_zero(self) -> bool:
+        """Whether every value is 0 (an empty mask)."""
+        return self.data.count(0) == len(self.data)
+
+    def crop(self, x: int, y: int, width: int, height: int) -> Raster:
+        """The ``width`` x ``height`` part whose top-left pixel is (x, y); it must fit."""
+        if not (0 <= x and 0 <= y and x + width <= self.width and y + height <= self.height):
+            raise JobError(f"raster: crop {width} x {height} at ({x}, {y}) outside "
+                           f"{self.width} x {self.height}")
+        pixel = self.channels * DTYPES[self.dtype]
+        row = self.width * pixel
+        data = b"".join(self.data[(y + r) * row + x * pixel:(y + r) * row + (x + width) * pixel]
+                        for r in range(height))
+        return Raster(data, height, width, self.channels, self.dtype)
+
+
+@dataclass
+class Request:
+    """A job to run, with everything a host collected for it.
+
+    Attributes
+    ----------
+    job : str
+        The job's name (a key of :data:`patina.hosts.JOBS`).
+    params : dict
+        Parameter values by name (validated with :func:`patina.hosts.check_params`).
+    rasters : dict of str to Raster
+        ``image`` and, when present, ``scribbles`` (aligned with the image) and
+        ``region`` (the selection over the image, one channel).
+    paths : dict of str to list
+        Path role -> polylines, each a list of ``[x, y]`` in the image layer's pixels.
+    """
+
+    job: str
+    params: dict = field(default_factory=dict)
+    rasters: dict[str, Raster] = field(default_factory=dict)
+    paths: dict[str, list[list[list[float]]]] = field(default_factory=dict)
+
+
+@dataclass
+class Result:
+    """What a job gives back.
+
+    Attributes
+    ----------
+    layers : list of (str, Raster)
+        New layers, bottom first, each the size of the image layer and aligned with it.
+    selection : Raster or None
+        A one-channel mask over the image layer to make the selection.
+    """
+
+    layers: list[tuple[str, Raster]] = field(default_factory=list)
+    selection: Raster | None = None
+
+
+def write_npy(path: str | Path, raster: Raster) -> None:
+    """Write ``raster`` as a version 1.0 .npy file of shape (H, W, C)."""
+    header = repr({"descr": raster.dtype, "fortran_order": False, "shape": raster.shape})
+    # The header ends in a newline and pads magic + header to a multiple of 64 bytes.
+    pad = 64 - (len(_MAGIC) + 4 + len(header) + 1) % 64
+    text = (header + " " * pad + "\n").encode("latin1")
+    with open(path, "wb") as f:
+        f.write(_MAGIC + b"\x01\x00" + struct.pack("<H", len(text)) + text)
+        f.write(raster.data)
+
+
+def read_npy(path: str | Path) -> Raster:
+    """Read a C-ordered .npy file of shape (H, W), or (H, W, C), as a :class:`Raster`.
+
+    Raises
+    ------
+    JobError
+        Not a .npy file, Fortran order, another shape or an unsupported dtype.
+    """
+    data = Path(path).read_bytes()
+    if data[:6] != _MAGIC or data[6] not in (1, 2, 3):
+        raise JobError(f"{path}: not a .npy file")
+    if data[6] == 1:
+        size, start = struct.unpack("<H", data[8:10])[0], 10
+    else:
+        size, start = struct.unpack("<I", data[8:12])[0], 12
+    try:
+        header = ast.literal_eval(data[start:start + size].decode("latin1"))
+        descr, fortran, shape = header["descr"], header["fortran_order"], tuple(header["shape"])
+    except (ValueError, SyntaxError, KeyError, TypeError):
+        raise JobError(f"{path}: unreadable .npy header") from None
+    if fortran or len(shape) not in (2, 3):
+        raise JobError(f"{path}: expected a C-ordered H x W [x C] array, got shape {shape}")
+    descr = {"<u1": "|u1", "=f4": "<f4"}.get(descr, descr)
+    return Raster(data[start + size:], shape[0], shape[1], shape[2] if len(shape) == 3 else 1,
+                  descr)
+
+
+# --------------------------------------------------------------------------
+# The bridge's files: a folder with job.json and one .npy per raster.
+
+REQUEST_FILE = "job.json"
+RESULT_FILE = "result.json"
+
+
+def save_request(folder: str | Path, request: Request, version: str) -> None:
+    """Write ``request`` into ``folder`` for ``python -m patina.bridge run FOLDER``."""
+    folder = Path(folder)
+    files = {}
+    for role, raster in request.rasters.items():
+        files[role] = f"in-{role}.npy"
+        write_npy(folder / files[role], raster)
+    doc = {"version": version, "job": request.job, "params": request.params,
+           "paths": request.paths, "rasters": files}
+    (folder / REQUEST_FILE).write_text(json.dumps(doc), encoding="utf-8")
+
+
+def load_request(folder: str | Path) -> tuple[Request, str]:
+    """Read what :func:`save_request` wrote: the request and the writer's Patina version."""
+    folder = Path(folder)
+    try:
+        doc = json.loads((folder / REQUEST_FILE).read_text(encoding="utf-8"))
+        rasters = {role: read_npy(folder / name) for role, name in doc["rasters"].items()}
+        return Request(doc["job"], doc["params"], rasters, doc["paths"]), doc["version"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise JobError(f"bridge: unreadable job in {folder} ({err})") from None
+
+
+def save_result(folder: str | Path, result: Result) -> None:
+    """Write ``result`` into ``folder``: one .npy per layer and the selection, then result.json."""
+    folder = Path(folder)
+    layers = []
+    for i, (name, raster) in enumerate(result.layers):
+        write_npy(folder / f"out-{i}.npy", raster)
+        layers.append({"name": name, "file": f"out-{i}.npy"})
+    selection = None
+    if result.selection is not None:
+        selection = "out-selection.npy"
+        write_npy(folder / selection, result.selection)
+    (folder / RESULT_FILE).write_text(json.dumps({"layers": layers, "selection": selection}),
+                                      encoding="utf-8")
+
+
+def load_result(folder: str | Path) -> Result:
+    """Read what :func:`save_result` wrote."""
+    folder = Path(folder)
+    try:
+        doc = json.loads((folder / RESULT_FILE).read_text(encoding="utf-8"))
+        layers = [(item["name"], read_npy(folder / item["file"])) for item in doc["layers"]]
+        selection = doc["selection"] and read_npy(folder / doc["selection"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise JobError(f"bridge: no readable result in {folder} ({err})") from None
+    return Result(layers, selection or None)
+
+
+# Lines the bridge prints on stdout, one event each:
+#   progress FRACTION MESSAGE  |  done  |  error MESSAGE  |  cancelled
+
+
+def progress_line(fraction: float, message: str) -> str:
+    """The stdout line for a progress report (message on one line)."""
+    return f"progress {fraction:.4f} {' '.join(message.split())}"
+
+
+def parse_line(line: str) -> tuple[str, float | None, str]:
+    """(event, fraction or None, message) of one bridge stdout line."""
+    event, _, rest = line.rstrip("\n").partition(" ")
+    if event == "progress":
+        number, _, message = rest.partition(" ")
+        try:
+            return event, float(number), message
+        except ValueError:
+            return "other", None, line.rstrip("\n")
+    if event in ("done", "error", "cancelled"):
+        return event, None, rest
+    return "other", None, line.rstrip("\n")

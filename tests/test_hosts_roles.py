@@ -1,0 +1,135 @@
+"""patina.hosts: job descriptions, parameter checks and the conventions, with a fake host."""
+
+import re
+
+import numpy as np
+import pytest
+from patina.hosts import (
+    JOBS,
+    JobError,
+    Raster,
+    check_params,
+    collect,
+    get_job,
+    path_role,
+    procedure_name,
+    property_name,
+)
+from patina.hosts.run import RUNNERS, from_array
+
+
+class FakeHost:
+    """A host holding arrays: what an adapter hands patina.hosts.collect."""
+
+    def __init__(self, image, layers=None, region=None, paths=()):
+        self._image = from_array(image)
+        self._layers = {k: from_array(v) for k, v in (layers or {}).items()}
+        self._region = None if region is None else from_array(region)
+        self._paths = list(paths)
+
+    def image(self) -> Raster:
+        return self._image
+
+    def layer(self, name):
+        return self._layers.get(name)
+
+    def region(self):
+        return self._region
+
+    def paths(self):
+        return self._paths
+
+
+def test_every_job_is_described_completely():
+    assert set(JOBS) == {"segment", "colorize", "recolor", "tone", "water_stains"}
+    assert set(RUNNERS) == set(JOBS)
+    names = [procedure_name(job) for job in JOBS.values()]
+    assert names == ["patina-segment", "patina-colorize", "patina-recolor", "patina-tone",
+                     "patina-water-stains"]
+    for job in JOBS.values():
+        assert job.inputs[0].role == "image" and job.label and job.help
+        assert any(o.kind == "layer" and o.name.startswith("Patina ") for o in job.outputs)
+        assert check_params(job, {}) == {p.name: p.default for p in job.params} or \
+            any(p.kind == "floats" for p in job.params)
+        for param in job.params:
+            # GObject property names: a letter, then letters, digits and dashes
+            assert re.fullmatch(r"[a-z][a-z0-9-]*", property_name(param))
+            assert param.label and param.help
+    assert get_job("water-stains") is JOBS["water_stains"]
+    with pytest.raises(KeyError, match="known: segment"):
+        get_job("blur")
+
+
+def test_check_params_converts_and_rejects():
+    tone = JOBS["tone"]
+    assert check_params(tone, {"exposure": "0.5; -1, 2", "seed": 4}) == \
+        {"exposure": [0.5, -1.0, 2.0], "seed": 4}
+    assert check_params(tone, {"exposure": [1, 2]})["exposure"] == [1.0, 2.0]
+    for bad, match in (({"exposure": "1, x"}, "numbers separated"),
+                       ({"exposure": ""}, "at least one"),
+                       ({"exposure": "9"}, "from -8 to 8"),
+                       ({"seed": 1.5}, "whole number"),
+                       ({"seed": True}, "a number"),
+                       ({"gain": 1}, "unknown parameter")):
+        with pytest.raises(JobError, match=match):
+            check_params(tone, bad)
+    stains = JOBS["water_stains"]
+    with pytest.raises(JobError, match="Absorptivity: expected a value from 0 to 1"):
+        check_params(stains, {"absorptivity": 1.5})
+    with pytest.raises(JobError, match="three values"):
+        check_params(stains, {"color": [1, 0]})
+    assert check_params(stains, {"color": (1, 0, 0.5)})["color"] == [1.0, 0.0, 0.5]
+    segment = JOBS["segment"]
+    with pytest.raises(JobError, match="one of deepprop, ip"):
+        check_params(segment, {"method": "grabcut"})
+    assert check_params(segment, {"method": "ip"})["method"] == "ip"
+
+
+def test_path_roles():
+    assert path_role("source") == "source"
+    assert path_role("  Source 2") == "source"
+    assert path_role("terminal-left") == "terminal"
+    assert path_role("Mesh") == "mesh"
+    assert path_role("outline") is None
+
+
+def test_collect_reads_scribbles_region_and_paths():
+    image = np.zeros((6, 8, 3), np.float32)
+    strokes = np.zeros((6, 8, 4), np.float32)
+    region = np.zeros((6, 8), np.float32)
+    region[2:4] = 1
+    host = FakeHost(image, {"scribbles": strokes}, region)
+    request = collect("tone", host, {"exposure": "1, -1"})
+    assert request.job == "tone" and request.params["exposure"] == [1.0, -1.0]
+    assert set(request.rasters) == {"image", "scribbles", "region"}
+    # segment has no region input: the selection is not read
+    assert set(collect(JOBS["segment"], host).rasters) == {"image", "scribbles"}
+    paths = [("source 1", [(0, 1), (5, 1)], [(0, 1), (5, 1)], False),
+             ("source 2", [(1, 2), (4, 2), (4, 4)], [(1, 2), (4, 4)], True),
+             ("terminal", [(0, 5), (7, 5)], [(0, 5), (7, 5)], False),
+             ("outline", [(0, 0), (1, 1)], [(0, 0), (1, 1)], False),
+             ("mesh", [(0, 0)] * 9, [(0, 0), (7, 0)], False),
+             ("mesh b", [(0, 0)] * 9, [(7, 5), (0, 5)], False)]
+    request = collect("water_stains", FakeHost(image, paths=paths))
+    assert request.paths["source"] == [[[0.0, 1.0], [5.0, 1.0]],
+                                       [[1.0, 2.0], [4.0, 2.0], [4.0, 4.0], [1.0, 2.0]]]
+    assert request.paths["terminal"] == [[[0.0, 5.0], [7.0, 5.0]]]
+    # the mesh is the anchors of every mesh stroke, in order
+    assert request.paths["mesh"] == [[[0.0, 0.0], [7.0, 0.0], [7.0, 5.0], [0.0, 5.0]]]
+    assert set(request.paths) == {"source", "terminal", "mesh"}
+
+
+def test_collect_names_what_is_missing():
+    image = np.zeros((4, 4, 3), np.float32)
+    with pytest.raises(JobError, match="add a layer named 'scribbles'"):
+        collect("segment", FakeHost(image))
+    with pytest.raises(JobError, match="name it 'source'"):
+        collect("water_stains", FakeHost(image, paths=[("terminal", [(0, 0), (3, 0)],
+                                                        [(0, 0), (3, 0)], False)]))
+    empty = FakeHost(image, {"scribbles": np.zeros((4, 4, 4), np.float32)},
+                     np.zeros((4, 4), np.float32))
+    with pytest.raises(JobError, match="selection does not cover any pixel"):
+        collect("recolor", empty)
+    with pytest.raises(JobError, match="Random seed: expected a value from 0"):
+        collect("recolor", FakeHost(image, {"scribbles": np.zeros((4, 4, 4), np.float32)}),
+                {"seed": -1})
