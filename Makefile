@@ -24,6 +24,11 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check $(wildcard core tests benchmarks plugins)
 
+# The plug-ins inside real hosts, in a Debian 13 root built once and cached outside the
+# checkout (PATINA_HOSTS_CACHE, default /var/cache/patina-hosts); needs root and network.
+test-hosts: $(STAMP)
+	PATINA_HOST_TESTS=1 $(PY) -m pytest -q -p no:cacheprovider tests/hosts
+
 bench: $(STAMP)
 	$(PY) benchmarks/run.py $(BENCH_ARGS)
 

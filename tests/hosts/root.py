@@ -75,7 +75,7 @@ class Root:
     def install_patina(self) -> None:
         """Copy this checkout's core and plug-ins in, make the venv, install the GIMP plug-in."""
         target = self.host_path(PATINA)
-        for part in ("core", "plugins"):
+        for part in ("core", "plugins", "tests/hosts"):
             shutil.rmtree(target / part, ignore_errors=True)
             shutil.copytree(REPO / part, target / part,
                             ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
@@ -99,8 +99,7 @@ class Root:
     def gimp_batch(self, code: str, timeout: float = 600) -> subprocess.CompletedProcess:
         """Run Python ``code`` in ``gimp-console-3.0`` batch mode (the code read from stdin)."""
         return self.run("gimp-console-3.0", "-i", "-d", "-f", "--batch-interpreter=python-fu-eval",
-                        "-b", "-", "--quit", input=code, timeout=timeout, check=False,
-                        env={"PYTHONPATH": f"{PATINA}/tests", "TMPDIR": "/tmp"})
+                        "-b", "-", "--quit", input=code, timeout=timeout, check=False)
 
 
 def cache_dir() -> Path:

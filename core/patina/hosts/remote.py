@@ -91,20 +91,17 @@ def run_remote(request: Request, python: str, version: str,
                 raise JobError(f"cannot start the Patina bridge {python!r}: {err}. Run "
                                "`python -m patina install-plugin` again.") from None
             outcome = ("error", "the bridge stopped without a result")
-            try:
-                for line in proc.stdout:
-                    event, fraction, message = parse_line(line)
-                    if event == "progress" and progress is not None:
-                        progress(fraction, message)
-                    elif event in ("done", "error", "cancelled"):
-                        outcome = (event, message)
-            except JobCancelled:
-                _stop(proc)
-                raise
-            finally:
-                if proc.poll() is None and proc.stdin and not proc.stdin.closed:
-                    proc.stdin.close()
-                proc.wait()
+            with proc:
+                try:
+                    for line in proc.stdout:
+                        event, fraction, message = parse_line(line)
+                        if event == "progress" and progress is not None:
+                            progress(fraction, message)
+                        elif event in ("done", "error", "cancelled"):
+                            outcome = (event, message)
+                except JobCancelled:
+                    _stop(proc)
+                    raise
             log.seek(0)
             errors = log.read().strip()
         event, message = outcome
@@ -121,7 +118,6 @@ def _stop(proc: subprocess.Popen) -> None:
     try:
         proc.stdin.write("cancel\n")
         proc.stdin.flush()
-        proc.stdin.close()
         proc.wait(timeout=10)
     except (OSError, subprocess.TimeoutExpired):
         proc.kill()

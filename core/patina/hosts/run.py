@@ -119,7 +119,8 @@ def _blend(layer: np.ndarray, image: np.ndarray, region: np.ndarray) -> np.ndarr
     source = split_alpha(image)[0]
     if source.shape[2] != color.shape[2]:
         source = np.repeat(source[:, :, :1], color.shape[2], axis=2)
-    mixed = source + region[:, :, None] * (color - source)
+    weight = region[:, :, None]
+    mixed = (1 - weight) * source + weight * color  # exact at 0 and 1
     return join_alpha(mixed.astype(np.float32), alpha)
 
 

@@ -1,0 +1,411 @@
+"""Cases run inside GIMP (``gimp-console-3.0 --batch-interpreter=python-fu-eval``).
+
+Each case builds an image from a bundled sample, runs one Patina procedure
+through the PDB as a script would, and records what a test asserts: the
+procedure's status and message, the new layers (name, place, size, offsets)
+and their largest difference from what the core gives on the same inputs
+(computed here, in GIMP's Python, with the core from the checkout), whether
+the source layer's stored bytes and the rest of the image are unchanged.
+``main`` writes one JSON report; ``test_gimp.py`` reads it.
+
+Differences are measured in the image's own encoding (linear light for linear
+precisions) against the storage's step: 1/255 at 8 bits, 1/65535 at 16, and
+half-float, float32 rounding for the float precisions.
+"""
+
+import json
+import struct
+import sys
+import time
+import traceback
+
+import gi
+
+gi.require_version("Gimp", "3.0")
+gi.require_version("Gegl", "0.4")
+gi.require_version("Babl", "0.1")
+from gi.repository import Babl, Gegl, Gimp, GLib  # noqa: E402
+
+sys.path.insert(0, "/opt/patina/core")  # the reference: the core itself, in this Python
+import numpy as np  # noqa: E402
+
+import patina  # noqa: E402
+from patina.hosts import JOBS  # noqa: E402
+from patina.image import luminance, srgb_to_linear  # noqa: E402
+from patina.samples import load_sample  # noqa: E402
+
+P = Gimp.Precision
+PRECISIONS = {name: getattr(P, name) for name in (
+    "U8_NON_LINEAR", "U8_LINEAR", "U8_PERCEPTUAL", "U16_NON_LINEAR", "U16_LINEAR",
+    "U16_PERCEPTUAL", "U32_NON_LINEAR", "U32_LINEAR", "U32_PERCEPTUAL", "HALF_NON_LINEAR",
+    "HALF_LINEAR", "HALF_PERCEPTUAL", "FLOAT_NON_LINEAR", "FLOAT_LINEAR", "FLOAT_PERCEPTUAL",
+    "DOUBLE_NON_LINEAR", "DOUBLE_LINEAR", "DOUBLE_PERCEPTUAL")}
+STEP = {"U8": 1 / 255, "U16": 1 / 65535, "U32": 2e-6, "HALF": 1e-3, "FLOAT": 2e-6,
+        "DOUBLE": 2e-6}
+FORMATS = {1: "Y' float", 3: "R'G'B' float", 4: "R'G'B'A float"}
+SEED = 3
+# GIMP 3.0 gives PDB callers black for an unset colour argument (its own foggify too), so
+# scripts pass the colour: here the job's default.
+STAIN = JOBS["water_stains"].param("color").default
+# Stroke colours of the scribbles layer, in order of first appearance.
+RED, BLUE, GREEN = (0.9, 0.1, 0.1), (0.1, 0.2, 0.9), (0.1, 0.8, 0.2)
+
+
+def read(drawable, x=0, y=0, w=None, h=None, channels=None):
+    w = drawable.get_width() if w is None else w
+    h = drawable.get_height() if h is None else h
+    channels = channels or (4 if drawable.has_alpha() else 3)
+    data = drawable.get_buffer().get(Gegl.Rectangle.new(x, y, w, h), 1.0, FORMATS[channels],
+                                     Gegl.AbyssPolicy.NONE)
+    return np.frombuffer(bytes(data), np.float32).reshape(h, w, channels).copy()
+
+
+def raw(drawable):
+    """The drawable's stored bytes, in its own format."""
+    w, h = drawable.get_width(), drawable.get_height()
+    return bytes(drawable.get_buffer().get(Gegl.Rectangle.new(0, 0, w, h), 1.0, None,
+                                           Gegl.AbyssPolicy.NONE))
+
+
+def write(drawable, array, x=0, y=0):
+    h, w, c = array.shape
+    buffer = drawable.get_buffer()
+    buffer.set(Gegl.Rectangle.new(x, y, w, h), FORMATS[c],
+               np.ascontiguousarray(array, np.float32).tobytes())
+    buffer.flush()
+    drawable.update(x, y, w, h)
+
+
+def make_image(sample, size, canvas, offset, precision="U8_NON_LINEAR", alpha=False):
+    """A canvas-sized RGB image with a ``photo`` layer of ``size`` from a sample at ``offset``."""
+    w, h = size
+    pixels = load_sample(sample)
+    step = max(1, min(pixels.shape[0] // h, pixels.shape[1] // w))
+    pixels = pixels[::step, ::step][:h, :w, :3].astype(np.float32)
+    if alpha:
+        ramp = np.linspace(0.4, 1.0, w, dtype=np.float32)[None, :, None]
+        pixels = np.concatenate([pixels, np.broadcast_to(ramp, (h, w, 1))], axis=2)
+    image = Gimp.Image.new(*canvas, Gimp.ImageBaseType.RGB)
+    kind = Gimp.ImageType.RGBA_IMAGE if alpha else Gimp.ImageType.RGB_IMAGE
+    layer = Gimp.Layer.new(image, "photo", w, h, kind, 100.0, Gimp.LayerMode.NORMAL)
+    image.insert_layer(layer, None, 0)
+    layer.set_offsets(*offset)
+    write(layer, pixels)
+    if precision != "U8_NON_LINEAR":
+        image.convert_precision(PRECISIONS[precision])
+        layer = image.get_layers()[0]
+    return image, layer
+
+
+def add_scribbles(image, strokes, offset=(0, 0), size=None):
+    """A ``scribbles`` layer (RGBA) with rectangles ``(x, y, w, h, colour)`` in image pixels."""
+    w, h = size or (image.get_width(), image.get_height())
+    layer = Gimp.Layer.new(image, "scribbles", w, h, Gimp.ImageType.RGBA_IMAGE, 100.0,
+                           Gimp.LayerMode.NORMAL)
+    image.insert_layer(layer, None, 0)
+    layer.set_offsets(*offset)
+    pixels = np.zeros((h, w, 4), np.float32)
+    for x, y, sw, sh, color in strokes:
+        pixels[y - offset[1]:y - offset[1] + sh, x - offset[0]:x - offset[0] + sw] = (*color, 1)
+    write(layer, pixels)
+    return layer
+
+
+def scribbles_over(image, layer):
+    """The scribbles as the core sees them: RGBA over the photo layer (transparent outside)."""
+    strokes = next(la for la in image.get_layers() if la.get_name() == "scribbles")
+    _, sx, sy = strokes.get_offsets()
+    _, lx, ly = layer.get_offsets()
+    return read(strokes, lx - sx, ly - sy, layer.get_width(), layer.get_height(), 4)
+
+
+def add_path(image, name, points):
+    path = Gimp.Path.new(image, name)
+    image.insert_path(path, None, 0)
+    stroke = path.bezier_stroke_new_moveto(*points[0])
+    for point in points[1:]:
+        path.bezier_stroke_lineto(stroke, *point)
+    return path
+
+
+def polyline_of(path, layer, drawn):
+    """The path's polyline in layer pixels, as GIMP interpolates it (checked against ``drawn``)."""
+    _, lx, ly = layer.get_offsets()
+    coords, _ = path.stroke_interpolate(path.get_strokes()[0], 0.2)
+    line = np.array(coords, np.float64).reshape(-1, 2)
+    # every interpolated point lies on the drawn polyline; the ends are its ends
+    ends = np.array(drawn, float)
+
+    def distance(p):  # to the nearest segment of the drawn polyline
+        return min(np.linalg.norm(p - (s + np.clip(np.dot(p - s, e - s) / np.dot(e - s, e - s),
+                                                   0, 1) * (e - s)))
+                   for s, e in zip(ends[:-1], ends[1:], strict=True))
+
+    dist = [distance(p) for p in line]
+    assert max(dist) < 1e-6 and np.allclose(line[0], drawn[0]) and np.allclose(line[-1], drawn[-1])
+    return line - (lx, ly)
+
+
+def rect_mask(layer, rect):
+    """1 inside the image-space rectangle ``(x, y, w, h)``, over the layer."""
+    _, lx, ly = layer.get_offsets()
+    mask = np.zeros((layer.get_height(), layer.get_width()), np.float32)
+    x, y, w, h = rect
+    mask[max(0, y - ly):max(0, y - ly + h), max(0, x - lx):max(0, x - lx + w)] = 1
+    return mask
+
+
+def blend(result, source, mask):
+    m = mask[:, :, None]
+    color = (1 - m) * source[:, :, :3] + m * result[:, :, :3]
+    return np.concatenate([color, result[:, :, 3:]], axis=2)
+
+
+def state(image):
+    """What must not change on a failed call: layers, their bytes, paths, the selection."""
+    return {"layers": [(la.get_name(), raw(la)) for la in image.get_layers()],
+            "paths": [p.get_name() for p in image.get_paths()],
+            "channels": len(image.get_channels()),
+            "selection": raw(image.get_selection())}
+
+
+def run(name, image, layer, **params):
+    """Call the procedure as a script would; (status nick, message, seconds)."""
+    procedure = Gimp.get_pdb().lookup_procedure(name)
+    if procedure is None:
+        return "missing", f"{name} is not registered", 0.0
+    config = procedure.create_config()
+    config.set_property("run-mode", Gimp.RunMode.NONINTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    for key, value in params.items():
+        if key == "color":  # RGB in [0, 1], sRGB-encoded
+            color = Gegl.Color.new("black")
+            color.set_bytes(Babl.format("R'G'B' double"), GLib.Bytes.new(struct.pack("=3d", *value)))
+            value = color
+        config.set_property(key.replace("_", "-"), value)
+    start = time.perf_counter()
+    values = procedure.run(config)
+    seconds = time.perf_counter() - start
+    status = values.index(0).value_nick
+    message = values.index(1) if values.length() > 1 else ""
+    return status, message or "", seconds
+
+
+def difference(got, want, precision):
+    """Largest difference of RGBA layers in the storage's encoding (linear for linear precisions).
+
+    Colours are compared premultiplied by alpha: GIMP keeps no colour where alpha is 0.
+    """
+    def encoded(rgba):
+        color = np.clip(rgba[..., :3], 0, 1)
+        if precision.split("_", 1)[1] == "LINEAR":
+            color = srgb_to_linear(color)
+        return np.concatenate([color * rgba[..., 3:], rgba[..., 3:]], axis=2)
+
+    return float(np.max(np.abs(encoded(got) - encoded(want))))
+
+
+def success_case(name, procedure, image, layer, reference, precision="U8_NON_LINEAR",
+                 layer_name="", selection=None, **params):
+    """Run ``procedure``; compare its new layer with ``reference()`` computed from the source."""
+    before = raw(layer)
+    source = read(layer)
+    count = len(image.get_layers())
+    status, message, seconds = run(procedure, image, layer, **params)
+    report = {"name": name, "procedure": procedure, "precision": precision, "status": status,
+              "message": message, "seconds": round(seconds, 2),
+              "tolerance": STEP[precision.split("_")[0]] + 1e-6}
+    if status != "success":
+        return report
+    layers = image.get_layers()
+    position = layers.index(layer)
+    new = layers[position - 1] if position else None
+    want, want_selection = reference(source)
+    _, nx, ny = new.get_offsets()
+    report.update(
+        layers_added=len(layers) - count, new_layer=new.get_name(), expected_name=layer_name,
+        above_source=position >= 1, same_parent=new.get_parent() == layer.get_parent(),
+        offsets_match=(nx, ny) == tuple(layer.get_offsets()[1:]),
+        size_match=(new.get_width(), new.get_height()) == (layer.get_width(), layer.get_height()),
+        source_unchanged=raw(layer) == before,
+        max_difference=difference(read(new, channels=4), want, precision),
+        alpha_range=[float(want[..., 3].min()), float(want[..., 3].max())])
+    if selection is not None:
+        _, lx, ly = layer.get_offsets()
+        got = read(image.get_selection(), lx, ly, layer.get_width(), layer.get_height(), 1)
+        report["selection_difference"] = float(np.max(np.abs(got[..., 0] - want_selection)))
+        outside = read(image.get_selection(), 0, 0, image.get_width(), image.get_height(), 1)
+        outside[ly:ly + layer.get_height(), lx:lx + layer.get_width()] = 0
+        report["selection_outside"] = float(outside.max())
+    return report
+
+
+def failure_case(name, procedure, image, layer, expect, **params):
+    """Run ``procedure`` on bad input: it must fail with a message and change nothing."""
+    before = state(image)
+    status, message, seconds = run(procedure, image, layer, **params)
+    return {"name": name, "procedure": procedure, "status": status, "message": message,
+            "expect": expect, "unchanged": state(image) == before}
+
+
+def with_alpha(rgb, source):
+    return np.concatenate([rgb, source[..., 3:] if source.shape[2] == 4 else
+                           np.ones(rgb.shape[:2] + (1,), np.float32)], axis=2)
+
+
+# --------------------------------------------------------------------------
+# The cases
+
+
+def stains_image(precision, offset=(5, 3), canvas=(60, 40), alpha=False):
+    image, layer = make_image("cement_blocks", (48, 32), canvas, offset, precision, alpha)
+    ox, oy = offset
+    source = [(ox + 4, oy + 3), (ox + 40, oy + 3)]
+    terminal = [(ox, oy + 27), (ox + 47, oy + 27)]
+    paths = add_path(image, "source 1", source), add_path(image, "terminal", terminal)
+    return image, layer, paths, (source, terminal)
+
+
+def stains_reference(layer, paths, drawn, mesh=None):
+    sources = [polyline_of(paths[0], layer, drawn[0])]
+    terminals = [polyline_of(paths[1], layer, drawn[1])]
+
+    def reference(source):
+        result = patina.water_stains(source, sources, terminals, mesh=mesh, water_amount=80.0,
+                                     seed=SEED, color=STAIN)
+        return result.layer, None
+    return reference
+
+
+def stains_cases(precisions):
+    for precision in precisions:
+        image, layer, paths, drawn = stains_image(precision)
+        yield success_case(f"water-stains {precision}", "patina-water-stains", image, layer,
+                           stains_reference(layer, paths, drawn), precision,
+                           "Patina water stains", water_amount=80.0, seed=SEED, color=STAIN)
+    image, layer, paths, drawn = stains_image("U16_LINEAR", offset=(-6, 9), alpha=True)
+    corners = [(-6 + 2, 11), (-6 + 46, 11), (-6 + 44, 39), (-6 + 4, 39)]
+    add_path(image, "mesh", corners)
+    mesh = np.array(corners, float) - (-6, 9)
+    yield success_case("water-stains mesh, offset outside the canvas, alpha", "patina-water-stains",
+                       image, layer, stains_reference(layer, paths, drawn, mesh), "U16_LINEAR",
+                       "Patina water stains", water_amount=80.0, seed=SEED, color=STAIN)
+    image, layer, paths, drawn = stains_image("U8_NON_LINEAR")
+    image.remove_path(paths[0])
+    yield failure_case("water-stains without a source path", "patina-water-stains", image,
+                       layer, "name it 'source'")
+    image, layer, paths, drawn = stains_image("U8_NON_LINEAR")
+    add_path(image, "source 2", [(0, 100), (30, 100)])  # below the layer
+    yield failure_case("water-stains with a source off the layer", "patina-water-stains",
+                       image, layer, "expected a line inside")
+
+
+def scribbled_image(precision="U8_NON_LINEAR", offset=(4, 2), alpha=False, gray=False):
+    """A 48 x 32 lighthouse layer with three stroke colours on a shifted scribbles layer."""
+    image, layer = make_image("lighthouse", (48, 32), (56, 40), offset, precision, alpha)
+    ox, oy = offset
+    add_scribbles(image, [(ox + 3, oy + 3, 12, 3, RED), (ox + 30, oy + 20, 10, 4, BLUE),
+                          (ox + 20, oy + 10, 3, 8, GREEN)], offset=(1, 1), size=(54, 38))
+    image.set_selected_layers([layer])
+    return image, layer
+
+
+def propagation_cases():
+    image, layer = scribbled_image()
+    strokes = scribbles_over(image, layer)
+
+    def segment_reference(method, label=-1):
+        def reference(source):
+            seg = patina.segment(source[..., :3], strokes, method=method, seed=SEED)
+            return with_alpha(seg.label_image(), source), (seg.mask(label) if label >= 0 else None)
+        return reference
+
+    yield success_case("segment ip, select region 1", "patina-segment", image, layer,
+                       segment_reference("ip", 1), layer_name="Patina regions", selection=True,
+                       method="ip", select_label=1, seed=SEED)
+    image, layer = scribbled_image(alpha=True)
+    yield success_case("segment deepprop, alpha", "patina-segment", image, layer,
+                       segment_reference("deepprop"), layer_name="Patina regions",
+                       method="deepprop", seed=SEED)
+    for precision in ("U8_NON_LINEAR", "U16_LINEAR", "FLOAT_LINEAR"):
+        image, layer = scribbled_image(precision)
+        strokes = scribbles_over(image, layer)
+        yield success_case(f"recolor {precision}", "patina-recolor", image, layer,
+                           lambda s, k=strokes: (patina.recolor(s, k, seed=SEED), None),
+                           precision, "Patina recolored", seed=SEED)
+    image, layer = scribbled_image()
+    strokes = scribbles_over(image, layer)
+    selected = (10, 6, 30, 20)
+    image.select_rectangle(Gimp.ChannelOps.REPLACE, *selected)
+    mask = rect_mask(layer, selected)
+    yield success_case("tone inside a selection", "patina-tone", image, layer,
+                       lambda s: (blend(patina.tone(s, strokes, [1.0, -1.0, 0.5], seed=SEED), s,
+                                        mask), None),
+                       layer_name="Patina toned", exposure="1, -1, 0.5", seed=SEED)
+    image, layer = scribbled_image()
+    strokes = scribbles_over(image, layer)
+    yield success_case("colorize", "patina-colorize", image, layer,
+                       lambda s: (with_alpha(patina.colorize(luminance(s), strokes, seed=SEED), s),
+                                  None), layer_name="Patina colorized", seed=SEED)
+    # bad inputs
+    image, layer = make_image("lighthouse", (48, 32), (48, 32), (0, 0))
+    yield failure_case("segment without a scribbles layer", "patina-segment", image, layer,
+                       "add a layer named 'scribbles'")
+    image, layer = scribbled_image()
+    image.select_rectangle(Gimp.ChannelOps.REPLACE, 0, 36, 56, 4)  # below the layer
+    yield failure_case("recolor with a selection outside the layer", "patina-recolor", image,
+                       layer, "selection does not cover any pixel")
+    image, layer = scribbled_image()
+    yield failure_case("segment selecting a region that does not exist", "patina-segment",
+                       image, layer, "expected a region from 0 to 2", select_label=5)
+    image, layer = scribbled_image()
+    yield failure_case("tone with too few exposures", "patina-tone", image, layer, "exposure",
+                       exposure="1")
+    image, layer = scribbled_image()
+    strokes_layer = next(la for la in image.get_layers() if la.get_name() == "scribbles")
+    yield failure_case("filter run on the scribbles layer", "patina-recolor", image,
+                       strokes_layer, "not on 'scribbles'")
+
+
+def mode_cases(mode):
+    """With the bridge's Python broken in the config, only the bridge mode fails."""
+    config = "/root/.config/GIMP/3.0/plug-ins/patina-gimp/patina-config.json"
+    with open(config) as f:
+        saved = f.read()
+    try:
+        with open(config, "w") as f:
+            json.dump({**json.loads(saved), "python": "/nonexistent/python3"}, f)
+        image, layer, paths, drawn = stains_image("U8_NON_LINEAR")
+        status, message, _ = run("patina-water-stains", image, layer, water_amount=20.0,
+                                 color=STAIN)
+    finally:
+        with open(config, "w") as f:
+            f.write(saved)
+    yield {"name": "broken bridge config", "status": status, "message": message,
+           "mode_probe": True}
+
+
+def main(out_path, mode, groups=("mode", "stains", "propagation"), precisions=None):
+    cases = []
+    precisions = precisions or (list(PRECISIONS) if mode == "in-process" else [
+        "U8_NON_LINEAR", "U16_LINEAR", "FLOAT_PERCEPTUAL"])
+    generators = {"mode": lambda: mode_cases(mode), "stains": lambda: stains_cases(precisions),
+                  "propagation": propagation_cases}
+    for group in groups:
+        iterator = generators[group]()
+        while True:
+            try:
+                case = next(iterator)
+            except StopIteration:
+                break
+            except Exception:  # noqa: BLE001 - record and go on with the next group
+                cases.append({"name": f"{group}: harness error", "status": "harness",
+                              "message": traceback.format_exc()})
+                break
+            case["mode"] = mode
+            cases.append(case)
+    for image in Gimp.get_images():
+        image.delete()
+    with open(out_path, "w") as f:
+        json.dump({"mode": mode, "cases": cases}, f, indent=1)
