@@ -1,0 +1,1 @@
+"""Edit propagation with deep features, DeepProp (thesis chapter 6), and its baselines."""

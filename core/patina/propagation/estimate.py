@@ -1,0 +1,106 @@
+"""Estimating probability maps with the learned DNN (§6.3.1).
+
+The network runs at one pixel per SLIC superpixel (the member nearest the
+superpixel's centroid) and each superpixel takes that pixel's probabilities;
+``superpixels=None`` evaluates every pixel instead (the full-resolution mode).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import cv2
+import numpy as np
+import torch
+
+from ..progress import Progress, report
+
+__all__ = ["estimate", "network_estimator", "superpixel_centres", "superpixels"]
+
+Estimator = Callable[[np.ndarray], np.ndarray]
+
+
+def superpixels(image: np.ndarray, fraction: float = 0.015, iterations: int = 10) -> np.ndarray:
+    """SLIC superpixels (Achanta et al.; OpenCV-contrib's implementation).
+
+    Parameters
+    ----------
+    image : (H, W, c) ndarray of float32
+        Colour images are segmented in CIELAB after a 3 x 3 Gaussian blur (as
+        OpenCV's documentation recommends), grey ones on their value x 100.
+    fraction : float
+        Superpixels per pixel (1.5 % by default; the thesis finds 1-2 % as good
+        as per-pixel estimation, Fig. 6.9).
+    iterations : int
+        SLIC iterations.
+
+    Returns
+    -------
+    (H, W) ndarray of int32
+        Superpixel index of each pixel, 0..S-1.
+    """
+    blurred = cv2.GaussianBlur(image, (3, 3), 0)
+    if image.shape[2] == 3:
+        space = cv2.cvtColor(blurred, cv2.COLOR_RGB2Lab)
+    else:
+        space = np.ascontiguousarray(blurred.reshape(image.shape[:2]) * 100.0)
+    size = max(2, round(1.0 / np.sqrt(fraction)))
+    slic = cv2.ximgproc.createSuperpixelSLIC(space, cv2.ximgproc.SLIC, size, 10.0)
+    slic.iterate(iterations)
+    slic.enforceLabelConnectivity(max(1, size * size // 4))
+    labels = slic.getLabels().astype(np.int32)
+    # Renumber to 0..S-1 (connectivity enforcement can leave gaps).
+    _, labels = np.unique(labels, return_inverse=True)
+    return labels.reshape(image.shape[:2]).astype(np.int32)
+
+
+def superpixel_centres(segments: np.ndarray) -> np.ndarray:
+    """Flat index of each superpixel's centre pixel: its member nearest the centroid, (S,)."""
+    h, w = segments.shape
+    flat = segments.ravel()
+    count = np.bincount(flat).astype(np.float64)
+    ys, xs = np.divmod(np.arange(h * w), w)
+    cx = np.bincount(flat, xs) / count
+    cy = np.bincount(flat, ys) / count
+    dist = (xs - cx[flat]) ** 2 + (ys - cy[flat]) ** 2
+    order = np.lexsort((dist, flat))
+    first = np.searchsorted(flat[order], np.arange(len(count)))
+    return order[first]
+
+
+def estimate(predict: Estimator, shape: tuple[int, int], segments: np.ndarray | None,
+             *, chunk: int = 8192, progress: Progress = None) -> np.ndarray:
+    """Probability maps Z from a per-pixel estimator.
+
+    Parameters
+    ----------
+    predict : callable
+        Flat pixel indices (M,) -> (M, K) probabilities.
+    shape : (H, W)
+    segments : (H, W) ndarray of int32 or None
+        Superpixels from :func:`superpixels`, or None for every pixel.
+
+    Returns
+    -------
+    (H, W, K) ndarray of float32
+    """
+    h, w = shape
+    points = np.arange(h * w) if segments is None else superpixel_centres(segments)
+    parts = []
+    for start in range(0, len(points), chunk):
+        parts.append(predict(points[start:start + chunk]))
+        report(progress, (start + chunk) / len(points), "estimating probabilities")
+    probs = np.concatenate(parts).astype(np.float32)
+    if segments is None:
+        return probs.reshape(h, w, -1)
+    return probs[segments]
+
+
+def network_estimator(net: torch.nn.Module, features) -> Estimator:
+    """The DNN as an estimator: patches and coordinates -> soft-max probabilities (Eq. 6.9)."""
+
+    def predict(index: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return net(features.patches(index), features.coords(index)).cpu().numpy()
+
+    return predict

@@ -1,0 +1,102 @@
+"""The DeepProp network of §6.1 (Fig. 6.3): VFE, SFE, feature combiner, label estimator.
+
+Shapes: a batch of B 9 x 9 patches with c channels is (B, c, 9, 9), its pixel
+coordinates (B, 2), both normalised to [0, 1]; the output is (B, n) label
+probabilities (or logits).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+__all__ = ["PATCH", "DeepPropNet"]
+
+PATCH = 9  # side of the visual patch p_i (§6.1)
+FEATURES = 256  # dimension of f_v, f_s and f_c (§6.1.1-6.1.3)
+
+
+class DeepPropNet(nn.Module):
+    """Visual and spatial feature extractors, feature combiner and soft-max label estimator.
+
+    The VFE (Eq. 6.2) is conv1 (128 filters 3 x 3 x c, padding 1, so the
+    patch stays 9 x 9) -> ReLU -> 2 x 2 max-pool stride 2 (9 -> 4) -> conv2
+    (256 filters 3 x 3 x 128, no padding: 4 -> 2) -> ReLU -> 2 x 2 max-pool
+    (2 -> 1), giving the 256-dimensional f_v. The thesis gives the kernel
+    sizes and the output dimension but not the padding or conv2's width;
+    this choice is the one that ends on a 1 x 1 map of 256 channels.
+
+    Parameters
+    ----------
+    channels : int
+        c, 1 (grey) or 3 (colour).
+    n_labels : int
+        n, the number of stroke labels.
+    generator : torch.Generator, optional
+        Source of the initial weights (see :meth:`reset_parameters`).
+    """
+
+    def __init__(self, channels: int, n_labels: int, generator: torch.Generator | None = None):
+        super().__init__()
+        self.vfe = nn.Sequential(
+            nn.Conv2d(channels, 128, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2, 2),
+            nn.Conv2d(128, FEATURES, 3), nn.ReLU(), nn.MaxPool2d(2, 2), nn.Flatten())
+        self.sfe = nn.Linear(2, FEATURES)  # Eq. 6.4: W_s, b_s
+        self.fc_v = nn.Linear(FEATURES, FEATURES)  # Eq. 6.7: W_cv, b_cv
+        self.fc_s = nn.Linear(FEATURES, FEATURES)  # Eq. 6.8: W_cs, b_cs
+        self.le = nn.Linear(FEATURES, n_labels)  # Eq. 6.10: W_l, b_l
+        self.reset_parameters(generator)
+
+    @property
+    def n_labels(self) -> int:
+        return self.le.out_features
+
+    def reset_parameters(self, generator: torch.Generator | None = None,
+                         modules: list[nn.Module] | None = None) -> None:
+        """The thesis's initialisation (§6.2): N(0, sigma) with sigma = 1 / dimension.
+
+        "Standard deviation equal to the inverse of the dimension of each model
+        parameter" is read as 1 / fan-in of each weight (9c, 1152, 2, 256, 256);
+        biases start at zero.
+        """
+        layers = modules if modules is not None else [self.vfe[0], self.vfe[3], self.sfe,
+                                                      self.fc_v, self.fc_s, self.le]
+        with torch.no_grad():
+            for layer in layers:
+                fan_in = layer.weight[0].numel()
+                layer.weight.copy_(torch.randn(layer.weight.shape, generator=generator,
+                                               dtype=layer.weight.dtype) / fan_in)
+                layer.bias.zero_()
+
+    def logits(self, patches: torch.Tensor, coords: torch.Tensor | None) -> torch.Tensor:
+        """W_l f_c + b_l (Eq. 6.10 before the soft-max); without ``coords`` the SFE is left out.
+
+        Leaving the SFE out is the first learning stage's network (Eq. 6.14):
+        f_c = ReLU(G_cv(f_v)).
+        """
+        combined = self.fc_v(self.vfe(patches))  # Eq. 6.7
+        if coords is not None:
+            combined = combined + self.fc_s(torch.relu(self.sfe(coords)))  # Eqs. 6.4, 6.8
+        return self.le(torch.relu(combined))  # Eqs. 6.6, 6.10
+
+    def forward(self, patches: torch.Tensor, coords: torch.Tensor | None) -> torch.Tensor:
+        """Label probabilities y (Eq. 6.9), (B, n)."""
+        return torch.softmax(self.logits(patches, coords), dim=1)
+
+    def resize_labels(self, keep: list[int | None], generator: torch.Generator | None = None
+                      ) -> None:
+        """Rebuild the label estimator for a new label set (§6.2.1, Fig. 6.5).
+
+        ``keep[k]`` is the old row that new label ``k`` takes over, or None for a
+        new label, whose row starts from the thesis's random initialisation.
+        Rows of labels that are gone are dropped.
+        """
+        old = self.le
+        new = nn.Linear(FEATURES, len(keep)).to(old.weight.device, old.weight.dtype)
+        self.reset_parameters(generator, [new])
+        with torch.no_grad():
+            for k, row in enumerate(keep):
+                if row is not None:
+                    new.weight[k] = old.weight[row]
+                    new.bias[k] = old.bias[row]
+        self.le = new

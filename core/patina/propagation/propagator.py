@@ -1,0 +1,281 @@
+"""The interactive loop of Fig. 6.2: learn from strokes, estimate, post-process, update."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..errors import InputError
+from ..inputs import Scribbles, read_scribbles
+from ..progress import Progress, check_progress, report, subrange
+from ..validate import as_image, check_choice, check_number, check_seed, split_alpha
+from .estimate import estimate, network_estimator, superpixels
+from .features import FeatureImage
+from .instant import InstantPropagation
+from .learning import LearningOptions, learn, subsample
+from .network import PATCH, DeepPropNet
+from .postprocess import Smoother
+
+__all__ = ["METHODS", "Propagator", "Segmentation", "as_scribbles"]
+
+METHODS = ("deepprop", "ip")
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """Soft region masks from propagated strokes.
+
+    Attributes
+    ----------
+    probabilities : (H, W, K) ndarray of float32
+        Per-pixel label probabilities, each pixel's summing to 1.
+    labels : (H, W) ndarray of int32
+        The most probable label of each pixel.
+    colors : (K, 3) ndarray of float32
+        The stroke colour of each label.
+    """
+
+    probabilities: np.ndarray
+    labels: np.ndarray
+    colors: np.ndarray
+
+    @property
+    def n_labels(self) -> int:
+        return int(self.probabilities.shape[2])
+
+    def mask(self, k: int) -> np.ndarray:
+        """Soft mask of label ``k``: (H, W) float32 in [0, 1]."""
+        check_number(k, "k", 0, self.n_labels - 1, integer=True)
+        return self.probabilities[:, :, k].copy()
+
+    def label_image(self) -> np.ndarray:
+        """Each pixel painted with its label's stroke colour, (H, W, 3) float32."""
+        return self.colors[self.labels]
+
+
+def as_scribbles(scribbles: object, shape: tuple[int, int]) -> Scribbles:
+    """Validate ``scribbles`` for an image of ``shape`` (a Scribbles, or an RGBA layer or path)."""
+    if not isinstance(scribbles, Scribbles):
+        if scribbles is None:
+            raise InputError("scribbles", "a Scribbles or an RGBA stroke layer", None)
+        scribbles = read_scribbles(strokes=scribbles)
+    labels = np.asarray(scribbles.labels)
+    if labels.shape != tuple(shape):
+        raise InputError("scribbles", f"strokes of the image's size {shape[1]} x {shape[0]}",
+                         f"{labels.shape[1]} x {labels.shape[0]}" if labels.ndim == 2 else labels)
+    k = len(scribbles.colors)
+    counts = np.bincount(labels[labels >= 0].ravel(), minlength=k) if (labels >= 0).any() else []
+    if k == 0 or len(counts) == 0:
+        raise InputError("scribbles", "at least one stroke pixel", "no stroke")
+    if labels.min() < -1 or len(counts) > k or np.any(np.asarray(counts) == 0):
+        raise InputError("scribbles", f"labels -1..{k - 1}, each with a stroke pixel",
+                         f"labels {sorted(set(np.unique(labels).tolist()))}")
+    return scribbles
+
+
+def _device(device: str | torch.device) -> torch.device:
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        return torch.device(device)
+    except (RuntimeError, TypeError):
+        raise InputError("device", '"auto", "cpu", "cuda" or a torch device', device) from None
+
+
+class Propagator:
+    """Edit propagation of one image, kept between stroke edits (Fig. 6.2).
+
+    Parameters
+    ----------
+    image : array_like, (H, W) or (H, W, C)
+        Grey, RGB or RGBA (alpha is ignored), at least 9 x 9.
+    method : {"deepprop", "ip"}
+        The thesis's DNN, or Instant Propagation (Li et al. 2010).
+    seed : int
+        Seeds subsampling and initialisation: the same calls give the same result.
+    device : str
+        "auto" (CUDA when torch sees it, else CPU), "cpu", "cuda", ...
+    superpixel_fraction : float or None
+        Superpixels per pixel for the estimation (§6.3.1); None evaluates every pixel.
+    lam : float
+        lambda of the post-processing (Eq. 6.15).
+    postprocess : bool
+        Refine the estimated maps with Eq. 6.15.
+    learning : LearningOptions, optional
+        Algorithm 2's parameters; keyword overrides of its fields are accepted too.
+    sigma_c, sigma_s : float
+        Instant Propagation's feature weights.
+
+    Raises
+    ------
+    InputError
+        A bad image (NaN, smaller than the 9 x 9 patch, wrong channels) or option.
+    """
+
+    def __init__(self, image: object, *, method: str = "deepprop", seed: int = 0,
+                 device: str = "auto", superpixel_fraction: float | None = 0.015,
+                 lam: float = 5.0, postprocess: bool = True,
+                 learning: LearningOptions | None = None, sigma_c: float = 5.0,
+                 sigma_s: float = 1.0, **learning_options):
+        colour, _ = split_alpha(as_image(image, "image", channels=(1, 3, 4), min_size=PATCH))
+        self.image = np.ascontiguousarray(colour)
+        self.method = check_choice(method, "method", METHODS)
+        self.seed = check_seed(seed) or 0
+        self.device = _device(device)
+        if superpixel_fraction is not None:
+            check_number(superpixel_fraction, "superpixel_fraction", 0, 1, low_open=True)
+        self.superpixel_fraction = superpixel_fraction
+        self.lam = check_number(lam, "lam", 0)
+        self.postprocess = bool(postprocess)
+        self.sigma_c = check_number(sigma_c, "sigma_c", 0, low_open=True)
+        self.sigma_s = check_number(sigma_s, "sigma_s", 0)
+        base = learning or LearningOptions()
+        unknown = set(learning_options) - {f.name for f in dataclasses.fields(LearningOptions)}
+        if unknown:
+            raise InputError(sorted(unknown)[0], "an option of LearningOptions or Propagator",
+                             learning_options[sorted(unknown)[0]])
+        self.learning = _check_learning(dataclasses.replace(base, **learning_options))
+        self.scribbles: Scribbles | None = None
+        self.net: DeepPropNet | None = None
+        self.model: InstantPropagation | None = None
+        self.epochs: list[int] = []
+        self._features: FeatureImage | None = None
+        self._segments: np.ndarray | None = None
+        self._smoother: Smoother | None = None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.image.shape[:2]
+
+    @property
+    def features(self) -> FeatureImage:
+        if self._features is None:
+            self._features = FeatureImage(self.image, self.device)
+        return self._features
+
+    @property
+    def segments(self) -> np.ndarray | None:
+        """SLIC superpixels of the image (computed once), or None in full-resolution mode."""
+        if self._segments is None and self.superpixel_fraction is not None:
+            self._segments = superpixels(self.image, self.superpixel_fraction)
+        return self._segments
+
+    @property
+    def smoother(self) -> Smoother:
+        """The post-processing system for this image (built once)."""
+        if self._smoother is None:
+            self._smoother = Smoother(self.image, self.lam)
+        return self._smoother
+
+    def _generators(self) -> None:
+        self._rng = np.random.default_rng(self.seed)
+        self._torch = torch.Generator().manual_seed(self.seed)
+
+    def fit(self, scribbles: object, progress: Progress = None) -> Propagator:
+        """Learn from ``scribbles`` from scratch (Algorithm 2).
+
+        Parameters
+        ----------
+        scribbles : Scribbles, (H, W, 4) array_like or path
+            Strokes of the image's size.
+
+        Raises
+        ------
+        InputError
+            No stroke, strokes of another size.
+        """
+        check_progress(progress)
+        scribbles = as_scribbles(scribbles, self.shape)
+        self._generators()
+        self.net = None
+        self._train(scribbles, [None] * scribbles.n_labels, progress)
+        return self
+
+    def update(self, scribbles: object, progress: Progress = None) -> Propagator:
+        """Learn from edited strokes, starting from the learned parameters (§6.2.1).
+
+        Labels are matched to the previous ones by stroke colour: rows of the label
+        estimator of labels that are gone are deleted, labels that are new get
+        freshly initialised rows, and training continues from there.
+        """
+        check_progress(progress)
+        if self.scribbles is None:
+            return self.fit(scribbles, progress)
+        scribbles = as_scribbles(scribbles, self.shape)
+        old = self.scribbles.colors
+        keep = []
+        for color in scribbles.colors:
+            match = np.flatnonzero(np.max(np.abs(old - color), axis=1) <= 1.5 / 255)
+            keep.append(int(match[0]) if len(match) else None)
+        self._train(scribbles, keep, progress)
+        return self
+
+    def _train(self, scribbles: Scribbles, keep: list[int | None], progress: Progress) -> None:
+        k = scribbles.n_labels
+        self.scribbles = scribbles
+        self.epochs = []
+        if k == 1:  # one label: nothing to learn, every pixel takes it
+            report(progress, 1.0, "one label")
+            return
+        index, targets = subsample(scribbles.labels, self.learning.fraction,
+                                   self.learning.min_per_label, self._rng)
+        if self.method == "ip":
+            self.model = InstantPropagation(self.image, self.sigma_c, self.sigma_s).fit(
+                index, targets, k, self._rng)
+            report(progress, 1.0, "fitted")
+            return
+        warm = self.net is not None and any(row is not None for row in keep)
+        if warm:
+            self.net.resize_labels(keep, self._torch)
+        else:
+            self.net = DeepPropNet(self.image.shape[2], k, self._torch).to(self.device)
+        self.epochs = learn(self.net, self.features, index, targets, self.learning, self._torch,
+                            warm=warm, progress=progress)
+
+    def estimate(self, progress: Progress = None) -> np.ndarray:
+        """Z: the estimated probability maps before post-processing, (H, W, K) float32."""
+        if self.scribbles is None:
+            raise InputError("Propagator", "fit(scribbles) before estimating", "no strokes yet")
+        h, w = self.shape
+        if self.scribbles.n_labels == 1:
+            return np.ones((h, w, 1), dtype=np.float32)
+        if self.method == "ip":
+            predict = self.model
+        else:
+            predict = network_estimator(self.net, self.features)
+        return estimate(predict, (h, w), self.segments, progress=progress)
+
+    def predict(self, progress: Progress = None) -> Segmentation:
+        """Estimate and post-process the probability maps (§6.3).
+
+        Returns
+        -------
+        Segmentation
+        """
+        check_progress(progress)
+        z = self.estimate(subrange(progress, 0.0, 0.5))
+        if self.postprocess and z.shape[2] > 1:
+            # The system is linear and every z_i sums to 1, so the K maps of U sum to 1
+            # too: solve K - 1 of them and take the last as the rest.
+            u = self.smoother.solve(z[:, :, :-1], progress=subrange(progress, 0.5, 1.0))
+            z = np.concatenate([u, 1.0 - u.sum(axis=2, keepdims=True)], axis=2)
+            z = np.clip(z, 0.0, 1.0)
+            z /= np.maximum(z.sum(axis=2, keepdims=True), 1e-6)
+        report(progress, 1.0, "done")
+        return Segmentation(z.astype(np.float32), np.argmax(z, axis=2).astype(np.int32),
+                            self.scribbles.colors.copy())
+
+
+def _check_learning(options: LearningOptions) -> LearningOptions:
+    check_number(options.fraction, "fraction", 0, 1, low_open=True)
+    check_number(options.min_per_label, "min_per_label", 1, integer=True)
+    check_number(options.batch_size, "batch_size", 1, integer=True)
+    check_number(options.learning_rate, "learning_rate", 0, low_open=True)
+    check_number(options.epsilon, "epsilon", 0)
+    check_number(options.gamma, "gamma", 0)
+    check_number(options.max_epochs, "max_epochs", 1, integer=True)
+    check_choice(options.schedule, "schedule", ("two-stage", "joint"))
+    return options
