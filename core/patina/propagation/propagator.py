@@ -18,6 +18,7 @@ from .instant import InstantPropagation
 from .learning import LearningOptions, learn, subsample
 from .network import PATCH, DeepPropNet
 from .postprocess import Smoother
+from .refine import grabcut_refine
 
 __all__ = ["METHODS", "Propagator", "Segmentation", "as_scribbles"]
 
@@ -104,6 +105,9 @@ class Propagator:
         lambda of the post-processing (Eq. 6.15).
     postprocess : bool
         Refine the estimated maps with Eq. 6.15.
+    refine : bool
+        Refine :meth:`predict`'s maps with GrabCut (:mod:`.refine`; not in the
+        thesis), then smooth the refined labels with Eq. 6.15 into soft masks.
     learning : LearningOptions, optional
         Algorithm 2's parameters; keyword overrides of its fields are accepted too.
     sigma_c, sigma_s : float
@@ -117,7 +121,7 @@ class Propagator:
 
     def __init__(self, image: object, *, method: str = "deepprop", seed: int = 0,
                  device: str = "auto", superpixel_fraction: float | None = 0.015,
-                 lam: float = 5.0, postprocess: bool = True,
+                 lam: float = 5.0, postprocess: bool = True, refine: bool = True,
                  learning: LearningOptions | None = None, sigma_c: float = 5.0,
                  sigma_s: float = 1.0, **learning_options):
         colour, _ = split_alpha(as_image(image, "image", channels=(1, 3, 4), min_size=PATCH))
@@ -130,6 +134,7 @@ class Propagator:
         self.superpixel_fraction = superpixel_fraction
         self.lam = check_number(lam, "lam", 0)
         self.postprocess = bool(postprocess)
+        self.refine = bool(refine)
         self.sigma_c = check_number(sigma_c, "sigma_c", 0, low_open=True)
         self.sigma_s = check_number(sigma_s, "sigma_s", 0)
         base = learning or LearningOptions()
@@ -256,17 +261,27 @@ class Propagator:
         Segmentation
         """
         check_progress(progress)
-        z = self.estimate(subrange(progress, 0.0, 0.5))
+        z = self.estimate(subrange(progress, 0.0, 0.4))
         if self.postprocess and z.shape[2] > 1:
-            # The system is linear and every z_i sums to 1, so the K maps of U sum to 1
-            # too: solve K - 1 of them and take the last as the rest.
-            u = self.smoother.solve(z[:, :, :-1], progress=subrange(progress, 0.5, 1.0))
-            z = np.concatenate([u, 1.0 - u.sum(axis=2, keepdims=True)], axis=2)
-            z = np.clip(z, 0.0, 1.0)
-            z /= np.maximum(z.sum(axis=2, keepdims=True), 1e-6)
+            z = self._smooth(z, subrange(progress, 0.4, 0.6))
+        if self.refine and z.shape[2] > 1:
+            labels = grabcut_refine(self.image, z, self.scribbles.labels,
+                                    progress=subrange(progress, 0.6, 0.9))
+            z = np.eye(z.shape[2], dtype=np.float32)[labels]
+            if self.postprocess:
+                z = self._smooth(z, subrange(progress, 0.9, 1.0))
         report(progress, 1.0, "done")
         return Segmentation(z.astype(np.float32), np.argmax(z, axis=2).astype(np.int32),
                             self.scribbles.colors.copy())
+
+
+    def _smooth(self, z: np.ndarray, progress: Progress) -> np.ndarray:
+        """Eq. 6.15 on probability maps, renormalised to sum 1."""
+        # The system is linear and every z_i sums to 1, so the K maps of U sum to 1
+        # too: solve K - 1 of them and take the last as the rest.
+        u = self.smoother.solve(z[:, :, :-1], progress=progress)
+        z = np.clip(np.concatenate([u, 1.0 - u.sum(axis=2, keepdims=True)], axis=2), 0.0, 1.0)
+        return z / np.maximum(z.sum(axis=2, keepdims=True), 1e-6)
 
 
 def _check_learning(options: LearningOptions) -> LearningOptions:
