@@ -20,7 +20,14 @@ from .inputs import Scribbles, parse_polyline, read_mask, read_paths, read_scrib
 __version__ = "0.1.0"
 
 # Public name -> module that defines it, imported on first attribute access.
-_LAZY: dict[str, str] = {}
+_LAZY: dict[str, str] = {
+    "segment": ".propagation",
+    "colorize": ".propagation",
+    "recolor": ".propagation",
+    "tone": ".propagation",
+    "Propagator": ".propagation",
+    "Segmentation": ".propagation",
+}
 
 __all__ = sorted([
     "Cancelled",

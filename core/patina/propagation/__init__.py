@@ -1,1 +1,18 @@
-"""Edit propagation with deep features, DeepProp (thesis chapter 6), and its baselines."""
+"""Edit propagation with deep features: DeepProp (thesis chapter 6) and its baselines.
+
+- :mod:`.network`: the DNN of §6.1; :mod:`.features`: its patch and coordinate inputs.
+- :mod:`.learning`: Algorithm 2 (two-stage mini-batch Adam, stopping rule).
+- :mod:`.estimate`: SLIC superpixels and probability maps (§6.3.1).
+- :mod:`.postprocess`: Eq. 6.15-6.16 with Levin affinities, solved with scipy.
+- :mod:`.refine`: GrabCut refinement of segmentations (an addition, on by default).
+- :mod:`.instant`: Instant Propagation (Li et al. 2010), the baseline.
+- :mod:`.propagator`: :class:`Propagator`, the interactive fit/update/predict loop.
+- :mod:`.applications`: :func:`segment`, :func:`colorize`, :func:`recolor`, :func:`tone`.
+"""
+
+from .applications import colorize, propagate_values, recolor, segment, tone
+from .learning import LearningOptions
+from .propagator import Propagator, Segmentation
+
+__all__ = ["LearningOptions", "Propagator", "Segmentation", "colorize", "propagate_values",
+           "recolor", "segment", "tone"]
