@@ -4,11 +4,17 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
-
 import patina
-from patina.hosts import (JOBS, JobCancelled, JobError, Request, read_config, run_remote,
-                          write_config)
+import pytest
+from patina.hosts import (
+    JOBS,
+    JobCancelled,
+    JobError,
+    Request,
+    read_config,
+    run_remote,
+    write_config,
+)
 from patina.hosts.run import from_array, run_job, to_array
 from patina.samples import load_sample
 
@@ -82,7 +88,7 @@ def test_core_errors_become_job_errors(wall):
         run_job(outside)
     with pytest.raises(JobError, match=r"^Water Stains: sources\[0\]: expected a line inside"):
         run_remote(outside, sys.executable, VERSION)
-    with pytest.raises(JobError, match="installed from Patina 0.0.1"):
+    with pytest.raises(JobError, match=r"installed from Patina 0\.0\.1"):
         run_remote(stains_request(wall), sys.executable, "0.0.1")
     with pytest.raises(JobError, match="no Patina job 'blur'"):
         run_remote(Request("blur", {}, {"image": from_array(wall)}), sys.executable, VERSION)
@@ -120,3 +126,42 @@ def test_config_round_trip_and_missing(tmp_path):
     assert read_config(tmp_path) == {"python": "/usr/bin/python3", "version": "1.2"}
     with pytest.raises(JobError, match="install-plugin"):
         read_config(tmp_path / "none")
+
+
+@pytest.fixture(scope="module")
+def scribbled():
+    image = load_sample("lighthouse")[::12, ::12][:24, :32].astype(np.float32)
+    strokes = np.zeros((24, 32, 4), np.float32)
+    strokes[2:5, 2:12] = (0.9, 0.1, 0.1, 1)
+    strokes[16:20, 20:30] = (0.1, 0.2, 0.9, 1)
+    return image, strokes
+
+
+@pytest.mark.parametrize(("job", "params", "core"), [
+    ("segment", {"method": "ip", "select_label": 1},
+     lambda i, s: patina.segment(i, s, method="ip", seed=0)),
+    ("colorize", {"method": "levin"}, lambda i, s: patina.colorize(i, s, method="levin", seed=0)),
+    ("recolor", {"method": "ip"}, lambda i, s: patina.recolor(i, s, method="ip", seed=0)),
+    ("tone", {"method": "ip", "exposure": "1.5, -2"},
+     lambda i, s: patina.tone(i, s, [1.5, -2.0], method="ip", seed=0)),
+])
+def test_propagation_jobs_give_the_core_result(scribbled, job, params, core):
+    image, strokes = scribbled
+    alpha = np.linspace(0.2, 1, 32, dtype=np.float32)[None, :, None] * np.ones((24, 1, 1))
+    rgba = np.concatenate([image, alpha.astype(np.float32)], axis=2)
+    request = Request(job, params, {"image": from_array(rgba), "scribbles": from_array(strokes)})
+    result = run_job(request)
+    (name, layer), = result.layers
+    assert name == JOBS[job].outputs[0].name
+    got = to_array(layer)
+    want = core(image, strokes)
+    if job == "segment":
+        np.testing.assert_array_equal(to_array(result.selection)[:, :, 0], want.mask(1))
+        want = want.label_image()
+    else:
+        assert result.selection is None
+    np.testing.assert_allclose(got[:, :, :3], want[:, :, :3], atol=1e-6)
+    np.testing.assert_array_equal(got[:, :, 3], rgba[:, :, 3])  # alpha passes through
+    with pytest.raises(JobError, match=f"^{JOBS[job].label}: "):
+        run_job(Request(job, params, {"image": from_array(rgba),
+                                      "scribbles": from_array(np.zeros((24, 32, 4), np.float32))}))

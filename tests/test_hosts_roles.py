@@ -67,7 +67,7 @@ def test_check_params_converts_and_rejects():
     assert check_params(tone, {"exposure": [1, 2]})["exposure"] == [1.0, 2.0]
     for bad, match in (({"exposure": "1, x"}, "numbers separated"),
                        ({"exposure": ""}, "at least one"),
-                       ({"exposure": "9"}, "from -8 to 8"),
+                       ({"exposure": "11"}, "from -10 to 10"),
                        ({"seed": 1.5}, "whole number"),
                        ({"seed": True}, "a number"),
                        ({"gain": 1}, "unknown parameter")):

@@ -13,8 +13,11 @@ precisions) against the storage's step: 1/255 at 8 bits, 1/65535 at 16, and
 half-float, float32 rounding for the float precisions.
 """
 
+import itertools
 import json
+import os
 import struct
+import subprocess
 import sys
 import time
 import traceback
@@ -28,10 +31,9 @@ from gi.repository import Babl, Gegl, Gimp, GLib  # noqa: E402
 
 sys.path.insert(0, "/opt/patina/core")  # the reference: the core itself, in this Python
 import numpy as np  # noqa: E402
-
 import patina  # noqa: E402
 from patina.hosts import JOBS  # noqa: E402
-from patina.image import luminance, srgb_to_linear  # noqa: E402
+from patina.image import srgb_to_linear  # noqa: E402
 from patina.samples import load_sample  # noqa: E402
 
 P = Gimp.Precision
@@ -42,7 +44,7 @@ PRECISIONS = {name: getattr(P, name) for name in (
     "DOUBLE_NON_LINEAR", "DOUBLE_LINEAR", "DOUBLE_PERCEPTUAL")}
 STEP = {"U8": 1 / 255, "U16": 1 / 65535, "U32": 2e-6, "HALF": 1e-3, "FLOAT": 2e-6,
         "DOUBLE": 2e-6}
-FORMATS = {1: "Y' float", 3: "R'G'B' float", 4: "R'G'B'A float"}
+FORMATS = {1: "Y float", 3: "R'G'B' float", 4: "R'G'B'A float"}  # as the plug-in reads
 SEED = 3
 # GIMP 3.0 gives PDB callers black for an unset colour argument (its own foggify too), so
 # scripts pass the colour: here the job's default.
@@ -139,7 +141,7 @@ def polyline_of(path, layer, drawn):
     def distance(p):  # to the nearest segment of the drawn polyline
         return min(np.linalg.norm(p - (s + np.clip(np.dot(p - s, e - s) / np.dot(e - s, e - s),
                                                    0, 1) * (e - s)))
-                   for s, e in zip(ends[:-1], ends[1:], strict=True))
+                   for s, e in itertools.pairwise(ends))
 
     dist = [distance(p) for p in line]
     assert max(dist) < 1e-6 and np.allclose(line[0], drawn[0]) and np.allclose(line[-1], drawn[-1])
@@ -153,6 +155,24 @@ def rect_mask(layer, rect):
     x, y, w, h = rect
     mask[max(0, y - ly):max(0, y - ly + h), max(0, x - lx):max(0, x - lx + w)] = 1
     return mask
+
+
+def fresh_segment(source, strokes):
+    """DeepProp's label image computed in a new Python, as the plug-in computes it.
+
+    In this (python-fu-eval) process, a DeepProp segmentation run after an earlier
+    segmentation differs from one run first (measured: labels flip, up to 0.8 apart),
+    although both are seeded; a new process gives the plug-in's conditions.
+    """
+    np.save("/tmp/patina-ref-source.npy", source)
+    np.save("/tmp/patina-ref-strokes.npy", strokes)
+    code = ("import numpy as np, patina; s = np.load('/tmp/patina-ref-source.npy'); "
+            "seg = patina.segment(s[..., :3], np.load('/tmp/patina-ref-strokes.npy'), "
+            f"method='deepprop', seed={SEED}); np.save('/tmp/patina-ref-out.npy', "
+            "seg.label_image())")
+    subprocess.run([sys.executable, "-c", code], check=True,
+                   env={**os.environ, "PYTHONPATH": "/opt/patina/core"})
+    return with_alpha(np.load("/tmp/patina-ref-out.npy"), source)
 
 
 def blend(result, source, mask):
@@ -181,7 +201,8 @@ def run(name, image, layer, **params):
     for key, value in params.items():
         if key == "color":  # RGB in [0, 1], sRGB-encoded
             color = Gegl.Color.new("black")
-            color.set_bytes(Babl.format("R'G'B' double"), GLib.Bytes.new(struct.pack("=3d", *value)))
+            color.set_bytes(Babl.format("R'G'B' double"),
+                            GLib.Bytes.new(struct.pack("=3d", *value)))
             value = color
         config.set_property(key.replace("_", "-"), value)
     start = time.perf_counter()
@@ -222,6 +243,7 @@ def success_case(name, procedure, image, layer, reference, precision="U8_NON_LIN
     position = layers.index(layer)
     new = layers[position - 1] if position else None
     want, want_selection = reference(source)
+    want = with_alpha(want[..., :3], want if want.shape[2] == 4 else source)
     _, nx, ny = new.get_offsets()
     report.update(
         layers_added=len(layers) - count, new_layer=new.get_name(), expected_name=layer_name,
@@ -244,14 +266,15 @@ def success_case(name, procedure, image, layer, reference, precision="U8_NON_LIN
 def failure_case(name, procedure, image, layer, expect, **params):
     """Run ``procedure`` on bad input: it must fail with a message and change nothing."""
     before = state(image)
-    status, message, seconds = run(procedure, image, layer, **params)
+    status, message, _ = run(procedure, image, layer, **params)
     return {"name": name, "procedure": procedure, "status": status, "message": message,
             "expect": expect, "unchanged": state(image) == before}
 
 
 def with_alpha(rgb, source):
-    return np.concatenate([rgb, source[..., 3:] if source.shape[2] == 4 else
-                           np.ones(rgb.shape[:2] + (1,), np.float32)], axis=2)
+    """``rgb`` with the alpha of ``source`` (opaque if it has none)."""
+    alpha = source[..., 3:] if source.shape[2] == 4 else np.ones((*rgb.shape[:2], 1), np.float32)
+    return np.concatenate([rgb, alpha], axis=2)
 
 
 # --------------------------------------------------------------------------
@@ -317,6 +340,8 @@ def propagation_cases():
 
     def segment_reference(method, label=-1):
         def reference(source):
+            if method == "deepprop":
+                return fresh_segment(source, strokes), None
             seg = patina.segment(source[..., :3], strokes, method=method, seed=SEED)
             return with_alpha(seg.label_image(), source), (seg.mask(label) if label >= 0 else None)
         return reference
@@ -332,22 +357,24 @@ def propagation_cases():
         image, layer = scribbled_image(precision)
         strokes = scribbles_over(image, layer)
         yield success_case(f"recolor {precision}", "patina-recolor", image, layer,
-                           lambda s, k=strokes: (patina.recolor(s, k, seed=SEED), None),
-                           precision, "Patina recolored", seed=SEED)
+                           lambda s, k=strokes: (patina.recolor(s, k, method="ip", seed=SEED),
+                                                 None),
+                           precision, "Patina recolored", method="ip", seed=SEED)
     image, layer = scribbled_image()
     strokes = scribbles_over(image, layer)
     selected = (10, 6, 30, 20)
     image.select_rectangle(Gimp.ChannelOps.REPLACE, *selected)
     mask = rect_mask(layer, selected)
     yield success_case("tone inside a selection", "patina-tone", image, layer,
-                       lambda s: (blend(patina.tone(s, strokes, [1.0, -1.0, 0.5], seed=SEED), s,
-                                        mask), None),
-                       layer_name="Patina toned", exposure="1, -1, 0.5", seed=SEED)
+                       lambda s: (blend(patina.tone(s, strokes, [1.0, -1.0, 0.5], method="ip",
+                                                    seed=SEED), s, mask), None),
+                       layer_name="Patina toned", method="ip", exposure="1, -1, 0.5", seed=SEED)
     image, layer = scribbled_image()
     strokes = scribbles_over(image, layer)
     yield success_case("colorize", "patina-colorize", image, layer,
-                       lambda s: (with_alpha(patina.colorize(luminance(s), strokes, seed=SEED), s),
-                                  None), layer_name="Patina colorized", seed=SEED)
+                       lambda s: (with_alpha(patina.colorize(s[..., :3], strokes, method="levin",
+                                                             seed=SEED), s), None),
+                       layer_name="Patina colorized", method="levin", seed=SEED)
     # bad inputs
     image, layer = make_image("lighthouse", (48, 32), (48, 32), (0, 0))
     yield failure_case("segment without a scribbles layer", "patina-segment", image, layer,
@@ -376,7 +403,7 @@ def mode_cases(mode):
     try:
         with open(config, "w") as f:
             json.dump({**json.loads(saved), "python": "/nonexistent/python3"}, f)
-        image, layer, paths, drawn = stains_image("U8_NON_LINEAR")
+        image, layer, _, _ = stains_image("U8_NON_LINEAR")
         status, message, _ = run("patina-water-stains", image, layer, water_amount=20.0,
                                  color=STAIN)
     finally:
@@ -399,7 +426,7 @@ def main(out_path, mode, groups=("mode", "stains", "propagation"), precisions=No
                 case = next(iterator)
             except StopIteration:
                 break
-            except Exception:  # noqa: BLE001 - record and go on with the next group
+            except Exception:
                 cases.append({"name": f"{group}: harness error", "status": "harness",
                               "message": traceback.format_exc()})
                 break

@@ -152,6 +152,13 @@ class Job:
 _SEED = Param("seed", "Random seed", "int", 0, 0, 2**31 - 1,
               help="The same inputs and seed give the same result.")
 _IMAGE = Input("image", help="the layer to work on")
+_METHODS = (("deepprop", "DeepProp (learned, thesis ch. 6)"),
+            ("ip", "Instant Propagation (Li et al. 2010)"))
+_METHOD_SEGMENT = Param("method", "Method", "choice", "deepprop", choices=_METHODS,
+                        help="How the strokes spread over the image.")
+_METHOD = Param("method", "Method", "choice", "deepprop",
+                choices=(*_METHODS, ("levin", "Levin et al. 2004 (no learning)")),
+                help="How the strokes spread over the image.")
 _SCRIBBLES = Input("scribbles", help="a layer named 'scribbles' with one colour of strokes per "
                    "region, painted on transparency")
 _REGION = Input("region", required=False,
@@ -164,10 +171,7 @@ JOBS: dict[str, Job] = {job.name: job for job in (
         "(edit propagation, thesis chapter 6) and adds a layer coloured like the strokes.",
         inputs=(_IMAGE, _SCRIBBLES),
         params=(
-            Param("method", "Method", "choice", "deepprop",
-                  choices=(("deepprop", "DeepProp (learned, thesis ch. 6)"),
-                           ("ip", "Instant propagation (Li et al. 2008)")),
-                  help="How the strokes spread over the image."),
+            _METHOD_SEGMENT,
             Param("select_label", "Select region", "int", -1, -1, 255,
                   help="Set the selection to this region (0 = first stroke colour); -1 leaves "
                        "the selection as it is."),
@@ -180,7 +184,7 @@ JOBS: dict[str, Job] = {job.name: job for job in (
         "colorize", "Colorize by Scribbles",
         "Colours a grey layer from a few colour strokes on the 'scribbles' layer.",
         inputs=(_IMAGE, _SCRIBBLES, _REGION),
-        params=(_SEED,),
+        params=(_METHOD, _SEED),
         outputs=(Output("layer", "Patina colorized"),),
     ),
     Job(
@@ -188,7 +192,7 @@ JOBS: dict[str, Job] = {job.name: job for job in (
         "Gives each region marked on the 'scribbles' layer the hue of its stroke colour, "
         "keeping the photograph's shading.",
         inputs=(_IMAGE, _SCRIBBLES, _REGION),
-        params=(_SEED,),
+        params=(_METHOD, _SEED),
         outputs=(Output("layer", "Patina recolored"),),
     ),
     Job(
@@ -196,7 +200,8 @@ JOBS: dict[str, Job] = {job.name: job for job in (
         "Changes the exposure of each region marked on the 'scribbles' layer.",
         inputs=(_IMAGE, _SCRIBBLES, _REGION),
         params=(
-            Param("exposure", "Exposure per region (EV)", "floats", "1.0, -1.0", -8.0, 8.0,
+            _METHOD,
+            Param("exposure", "Exposure per region (EV)", "floats", "1.0, -1.0", -10.0, 10.0,
                   help="One exposure change in stops per stroke colour, in the order the "
                        "colours first appear from the top-left, separated by commas."),
             _SEED,

@@ -68,26 +68,24 @@ def _segment(inputs, paths, params, progress):
 def _colorize(inputs, paths, params, progress):
     import patina
 
-    from ..image import luminance
-
-    image, alpha = split_alpha(inputs["image"])
-    gray = luminance(image) if image.shape[2] == 3 else image[:, :, 0]
-    colored = patina.colorize(gray, _scribbles(inputs), seed=params["seed"], progress=progress)
+    image, alpha = split_alpha(inputs["image"])  # the core takes the luma of colour input
+    colored = patina.colorize(image, _scribbles(inputs), method=params["method"],
+                              seed=params["seed"], progress=progress)
     return [join_alpha(colored, alpha)], None
 
 
 def _recolor(inputs, paths, params, progress):
     import patina
 
-    return [patina.recolor(inputs["image"], _scribbles(inputs), seed=params["seed"],
-                           progress=progress)], None
+    return [patina.recolor(inputs["image"], _scribbles(inputs), method=params["method"],
+                           seed=params["seed"], progress=progress)], None
 
 
 def _tone(inputs, paths, params, progress):
     import patina
 
     return [patina.tone(inputs["image"], _scribbles(inputs), params["exposure"],
-                        seed=params["seed"], progress=progress)], None
+                        method=params["method"], seed=params["seed"], progress=progress)], None
 
 
 def _water_stains(inputs, paths, params, progress):

@@ -30,7 +30,9 @@ from gi.repository import Babl, Gegl, Gimp, GimpUi, GLib, GObject  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MENU = "<Image>/Filters/Patina"
-FORMATS = {1: "Y' float", 2: "Y'A float", 3: "R'G'B' float", 4: "R'G'B'A float"}
+# Colours are sRGB-encoded (primed) float; one channel is a mask (the selection), which
+# is coverage, not light: linear "Y".
+FORMATS = {1: "Y float", 3: "R'G'B' float", 4: "R'G'B'A float"}
 COLOR_FORMAT = "R'G'B' double"
 
 
@@ -199,18 +201,27 @@ def _apply(image, layer, host, result):
 
 
 def _select(image, host, mask):
-    """Replace the selection with ``mask`` (over the layer; outside it nothing is selected)."""
+    """Replace the selection with ``mask`` (over the layer; outside it nothing is selected).
+
+    Written through the selection's shadow buffer in linear "Y float": the selection
+    keeps coverage, and ``merge_shadow(True)`` records it in the open undo group.
+    """
     iw, ih = image.get_width(), image.get_height()
     x0, y0 = max(0, host.x), max(0, host.y)
     x1, y1 = min(iw, host.x + host.width), min(ih, host.y + host.height)
-    channel = Gimp.Channel.new(image, "Patina selection", iw, ih, 100.0, Gegl.Color.new("black"))
-    image.insert_channel(channel, None, 0)
-    try:
-        if x1 > x0 and y1 > y0:
-            _write(channel, x0, y0, mask.crop(x0 - host.x, y0 - host.y, x1 - x0, y1 - y0))
-        image.select_item(Gimp.ChannelOps.REPLACE, channel)
-    finally:
-        image.remove_channel(channel)
+    selection = image.get_selection()
+    rows = [bytes(4 * iw)] * ih
+    if x1 > x0 and y1 > y0:
+        part = mask.crop(x0 - host.x, y0 - host.y, x1 - x0, y1 - y0)
+        row = 4 * (x1 - x0)
+        for r in range(y1 - y0):
+            rows[y0 + r] = (bytes(4 * x0) + part.data[r * row:(r + 1) * row]
+                            + bytes(4 * (iw - x1)))
+    shadow = selection.get_shadow_buffer()
+    shadow.set(_rect(0, 0, iw, ih), FORMATS[1], b"".join(rows))
+    shadow.flush()
+    selection.merge_shadow(True)
+    selection.update(0, 0, iw, ih)
 
 
 def _failure(procedure, status, message):

@@ -1,0 +1,67 @@
+"""Code run inside GIMP with its user interface (under Xvfb), driven from outside by xdotool.
+
+- :func:`undo_case`: run ``patina-segment`` (a new layer and a new selection) on a
+  displayed image, wait while the driver presses Ctrl+Z once, then record what is left:
+  one undo step must take back everything the procedure did.
+- :func:`dialog_case`: open an image with a ``scribbles`` layer and ``source``/``terminal``
+  paths and run ``patina-water-stains`` interactively, so its dialog shows for the
+  screenshot.
+"""
+
+import json
+import os
+import time
+
+import gimp_cases as cases
+from gi.repository import Gimp
+
+FLAG = "/tmp/patina-ui-undone"
+
+
+def _wait_for(path, seconds):
+    end = time.time() + seconds
+    while not os.path.exists(path) and time.time() < end:
+        time.sleep(0.2)
+    return os.path.exists(path)
+
+
+def undo_case(out_path, ready_path):
+    image, layer = cases.scribbled_image()
+    image.select_rectangle(Gimp.ChannelOps.REPLACE, 6, 4, 20, 10)
+    Gimp.Display.new(image)
+    Gimp.displays_flush()
+    before = cases.state(image)
+    status, message, _ = cases.run("patina-segment", image, layer, method="ip", select_label=1,
+                                   seed=cases.SEED)
+    after = cases.state(image)
+    Gimp.displays_flush()
+    with open(ready_path, "w") as f:
+        f.write("ready")
+    undone = _wait_for(FLAG, 60)
+    time.sleep(1.0)
+    final = cases.state(image)
+    report = {"status": status, "message": message, "flag_seen": undone,
+              "changed_by_run": after != before,
+              "layers_after_run": [name for name, _ in after["layers"]],
+              "selection_changed_by_run": after["selection"] != before["selection"],
+              "restored_by_one_undo": final == before,
+              "layers_after_undo": [name for name, _ in final["layers"]]}
+    with open(out_path, "w") as f:
+        json.dump(report, f)
+
+
+def dialog_case(ready_path):
+    image, layer = cases.make_image("cement_blocks", (640, 480), (640, 480), (0, 0))
+    cases.add_path(image, "source", [(120, 90), (520, 90)])
+    cases.add_path(image, "terminal", [(60, 400), (600, 400)])
+    image.set_selected_layers([layer])
+    Gimp.Display.new(image)
+    Gimp.displays_flush()
+    with open(ready_path, "w") as f:
+        f.write("ready")
+    procedure = Gimp.get_pdb().lookup_procedure("patina-water-stains")
+    config = procedure.create_config()
+    config.set_property("run-mode", Gimp.RunMode.INTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    procedure.run(config)

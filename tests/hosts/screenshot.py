@@ -1,0 +1,44 @@
+"""Take the README's screenshot: GIMP under Xvfb in the root, Filters > Patina open, a dialog.
+
+    sudo .venv/bin/python tests/hosts/screenshot.py docs/gimp-patina.png
+
+The menu is opened with the mouse at ``MENU_AT`` and ``PATINA_AT`` (window positions
+found on the 1280 x 800 display); the PNG is reduced to 256 colours to stay small.
+"""
+
+import sys
+import time
+from pathlib import Path
+
+from PIL import Image
+from root import Root, build
+from ui import gimp_ui
+
+FILTERS_AT = (None, None)
+PATINA_AT = (None, None)
+
+
+def main(argv):
+    target = Path(argv[0])
+    shot = "/tmp/patina-screenshot.png"
+    with Root(build()) as root:
+        root.install_patina()
+        root.set_in_process(True)
+        ready = "/tmp/patina-ui-ready"
+        with gimp_ui(root, "import gimp_ui; gimp_ui.dialog_case('/tmp/patina-ui-ready')",
+                     ready) as on_display:
+            time.sleep(6.0)  # the plug-in starts and shows its dialog
+            for x, y in (FILTERS_AT, PATINA_AT):
+                if x is not None:
+                    on_display("xdotool", "mousemove", "--sync", str(x), str(y))
+                    on_display("xdotool", "click", "1")
+                    time.sleep(1.5)
+            root.host_path(shot).unlink(missing_ok=True)
+            on_display("scrot", "-o", shot)
+        with Image.open(root.host_path(shot)) as image:
+            image.convert("RGB").quantize(256).save(target, optimize=True)
+    print(f"{target}: {target.stat().st_size // 1024} KB")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
