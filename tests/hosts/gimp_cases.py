@@ -189,6 +189,13 @@ def state(image):
             "selection": raw(image.get_selection())}
 
 
+def color(rgb):
+    """A Gegl.Color from sRGB-encoded RGB in [0, 1]."""
+    value = Gegl.Color.new("black")
+    value.set_bytes(Babl.format("R'G'B' double"), GLib.Bytes.new(struct.pack("=3d", *rgb)))
+    return value
+
+
 def run(name, image, layer, **params):
     """Call the procedure as a script would; (status nick, message, seconds)."""
     procedure = Gimp.get_pdb().lookup_procedure(name)
@@ -199,11 +206,8 @@ def run(name, image, layer, **params):
     config.set_property("image", image)
     config.set_core_object_array("drawables", [layer])
     for key, value in params.items():
-        if key == "color":  # RGB in [0, 1], sRGB-encoded
-            color = Gegl.Color.new("black")
-            color.set_bytes(Babl.format("R'G'B' double"),
-                            GLib.Bytes.new(struct.pack("=3d", *value)))
-            value = color
+        if key == "color":
+            value = color(value)
         config.set_property(key.replace("_", "-"), value)
     start = time.perf_counter()
     values = procedure.run(config)

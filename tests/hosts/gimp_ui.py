@@ -52,8 +52,9 @@ def undo_case(out_path, ready_path):
 
 def dialog_case(ready_path):
     image, layer = cases.make_image("cement_blocks", (640, 480), (640, 480), (0, 0))
-    cases.add_path(image, "source", [(120, 90), (520, 90)])
-    cases.add_path(image, "terminal", [(60, 400), (600, 400)])
+    for name, points in (("source", [(120, 90), (520, 90)]),
+                         ("terminal", [(60, 400), (600, 400)])):
+        cases.add_path(image, name, points).set_visible(True)
     image.set_selected_layers([layer])
     Gimp.Display.new(image)
     Gimp.displays_flush()
@@ -64,4 +65,5 @@ def dialog_case(ready_path):
     config.set_property("run-mode", Gimp.RunMode.INTERACTIVE)
     config.set_property("image", image)
     config.set_core_object_array("drawables", [layer])
+    config.set_property("color", cases.color(cases.STAIN))  # GIMP 3.0 sends callers black
     procedure.run(config)

@@ -2,8 +2,8 @@
 
     sudo .venv/bin/python tests/hosts/screenshot.py docs/gimp-patina.png
 
-The menu is opened with the mouse at ``MENU_AT`` and ``PATINA_AT`` (window positions
-found on the 1280 x 800 display); the PNG is reduced to 256 colours to stay small.
+The menu is opened with the mouse at ``FILTERS_AT`` and ``PATINA_AT`` (positions found
+on the 1280 x 800 display); the PNG is reduced to 256 colours to stay small.
 """
 
 import sys
@@ -14,8 +14,8 @@ from PIL import Image
 from root import Root, build
 from ui import gimp_ui
 
-FILTERS_AT = (None, None)
-PATINA_AT = (None, None)
+FILTERS_AT = (425, 12)
+PATINA_AT = (449, 490)
 
 
 def main(argv):
@@ -28,11 +28,20 @@ def main(argv):
         with gimp_ui(root, "import gimp_ui; gimp_ui.dialog_case('/tmp/patina-ui-ready')",
                      ready) as on_display:
             time.sleep(6.0)  # the plug-in starts and shows its dialog
-            for x, y in (FILTERS_AT, PATINA_AT):
-                if x is not None:
-                    on_display("xdotool", "mousemove", "--sync", str(x), str(y))
-                    on_display("xdotool", "click", "1")
-                    time.sleep(1.5)
+            # No window manager: place the windows by hand.
+            main_window = on_display("xdotool", "search", "--onlyvisible", "--name",
+                                     "GNU Image Manipulation Program|GIMP").split()[0]
+            dialog = on_display("xdotool", "search", "--onlyvisible", "--name",
+                                "Patina: Water Stains").split()[0]
+            on_display("xdotool", "windowsize", main_window, "1280", "800")
+            on_display("xdotool", "windowmove", dialog, "850", "300")
+            time.sleep(1.0)
+            on_display("xdotool", "mousemove", "--sync", *map(str, FILTERS_AT), "click", "1")
+            time.sleep(1.5)
+            on_display("xdotool", "mousemove", "--sync", *map(str, PATINA_AT))
+            time.sleep(0.5)
+            on_display("xdotool", "key", "Right")  # open the submenu
+            time.sleep(1.5)
             root.host_path(shot).unlink(missing_ok=True)
             on_display("scrot", "-o", shot)
         with Image.open(root.host_path(shot)) as image:
