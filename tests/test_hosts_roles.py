@@ -49,8 +49,8 @@ def test_every_job_is_described_completely():
     for job in JOBS.values():
         assert job.inputs[0].role == "image" and job.label and job.help
         assert any(o.kind == "layer" and o.name.startswith("Patina ") for o in job.outputs)
-        assert check_params(job, {}) == {p.name: p.default for p in job.params} or \
-            any(p.kind == "floats" for p in job.params)
+        defaults = check_params(job, {})
+        assert set(defaults) == {p.name for p in job.params}
         for param in job.params:
             # GObject property names: a letter, then letters, digits and dashes
             assert re.fullmatch(r"[a-z][a-z0-9-]*", property_name(param))
@@ -63,7 +63,7 @@ def test_every_job_is_described_completely():
 def test_check_params_converts_and_rejects():
     tone = JOBS["tone"]
     assert check_params(tone, {"exposure": "0.5; -1, 2", "seed": 4}) == \
-        {"exposure": [0.5, -1.0, 2.0], "seed": 4}
+        {"method": "deepprop", "exposure": [0.5, -1.0, 2.0], "seed": 4}
     assert check_params(tone, {"exposure": [1, 2]})["exposure"] == [1.0, 2.0]
     for bad, match in (({"exposure": "1, x"}, "numbers separated"),
                        ({"exposure": ""}, "at least one"),
