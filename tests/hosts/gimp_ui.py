@@ -67,3 +67,20 @@ def dialog_case(ready_path):
     config.set_core_object_array("drawables", [layer])
     config.set_property("color", cases.color(cases.STAIN))  # GIMP 3.0 sends callers black
     procedure.run(config)
+
+
+def cancel_case(out_path, ready_path):
+    """A long DeepProp segmentation on a displayed image, for the driver to cancel."""
+    image, layer = cases.make_image("lighthouse", (320, 240), (320, 240), (0, 0))
+    cases.add_scribbles(image, [(20, 20, 80, 6, cases.RED), (200, 180, 60, 8, cases.BLUE)])
+    image.set_selected_layers([layer])
+    Gimp.Display.new(image)
+    Gimp.displays_flush()
+    before = cases.state(image)
+    with open(ready_path, "w") as f:
+        f.write("ready")
+    start = time.time()
+    status, message, _ = cases.run("patina-segment", image, layer, method="deepprop")
+    with open(out_path, "w") as f:
+        json.dump({"status": status, "message": message, "seconds": time.time() - start,
+                   "unchanged": cases.state(image) == before}, f)

@@ -1,4 +1,4 @@
-"""GIMP with its user interface (Xvfb in the root): one Ctrl+Z takes back all a filter did."""
+"""GIMP with its user interface (Xvfb in the root): undo and cancel as a user does them."""
 
 import json
 import time
@@ -9,6 +9,7 @@ from ui import gimp_ui
 
 EDIT_MENU = ("59", "12")    # on the 1280 x 800 Xvfb display
 UNDO_ITEM = ("158", "37")
+CANCEL_BUTTON = ("518", "582")  # the status bar's Cancel while a filter runs
 
 
 @pytest.fixture(scope="module")
@@ -42,3 +43,37 @@ def test_one_undo_step_takes_back_layer_and_selection(root):
     assert report["flag_seen"]
     assert report["restored_by_one_undo"], report["layers_after_undo"]
     assert "Patina regions" not in report["layers_after_undo"]
+
+
+def _processes(root, pattern):
+    """Process ids in the root whose command line matches ``pattern``."""
+    return root.run("pgrep", "-f", pattern, check=False).stdout.split()
+
+
+@pytest.mark.parametrize("mode", ["in-process", "bridge"])
+def test_cancel_in_the_status_bar_stops_the_work(root, mode):
+    out, ready = f"/tmp/patina-ui-cancel-{mode}.json", "/tmp/patina-ui-ready"
+    root.host_path(out).unlink(missing_ok=True)
+    root.set_in_process(mode == "in-process")
+    worker = "patina.bridge run" if mode == "bridge" else "patina-gimp.py"
+    code = f"import gimp_ui; gimp_ui.cancel_case('{out}', '{ready}')"
+    try:
+        with gimp_ui(root, code, ready) as on_display:
+            for _ in range(60):  # the plug-in (and in bridge mode the bridge) is working
+                if _processes(root, worker):
+                    break
+                time.sleep(0.5)
+            assert _processes(root, worker), f"no {worker} process"
+            time.sleep(3.0)
+            on_display("xdotool", "mousemove", "--sync", *CANCEL_BUTTON, "click", "1")
+            for _ in range(120):
+                if root.host_path(out).exists() and not _processes(root, worker):
+                    break
+                time.sleep(0.5)
+            left = _processes(root, worker)
+    finally:
+        root.set_in_process(True)
+    report = json.loads(root.host_path(out).read_text())
+    assert report["status"] != "success", report
+    assert report["unchanged"], report
+    assert left == [], f"{worker} still running after cancel"
