@@ -10,6 +10,8 @@ that Fig. 6.6 compares it to.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +35,10 @@ class LearningOptions:
     min_per_label : int
         Each label keeps at least this many training pixels (all of them if it
         has fewer), so a short stroke is not sampled away. Not in the thesis.
+    max_samples : int
+        Budget cap on |Omega'|: beyond it every label's share is scaled down
+        (keeping ``min_per_label``). Not in the thesis, whose learning took
+        78-97 s for 7,700 stroke pixels (Figs. 6.1, 6.8).
     batch_size : int
         Mini-batch size (10, §6.2).
     learning_rate : float
@@ -50,15 +56,16 @@ class LearningOptions:
 
     fraction: float = 0.1
     min_per_label: int = 100
+    max_samples: int = 512
     batch_size: int = 10
     learning_rate: float = 1e-3
     epsilon: float = 0.01
     gamma: float = 0.01
-    max_epochs: int = 8
+    max_epochs: int = 4
     schedule: str = "two-stage"
 
 
-def subsample(labels: np.ndarray, fraction: float, min_per_label: int,
+def subsample(labels: np.ndarray, fraction: float, min_per_label: int, max_samples: int,
               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Omega' (Algorithm 2, line 1): flat indices and labels of the training pixels.
 
@@ -75,11 +82,13 @@ def subsample(labels: np.ndarray, fraction: float, min_per_label: int,
         Their labels.
     """
     flat = labels.ravel()
+    pixels = [np.flatnonzero(flat == k) for k in range(int(flat.max()) + 1)]
+    wanted = fraction * sum(len(p) for p in pixels)
+    scale = min(1.0, max_samples / wanted) if wanted > 0 else 1.0
     chosen = []
-    for k in range(int(flat.max()) + 1):
-        pixels = np.flatnonzero(flat == k)
-        count = min(len(pixels), max(int(round(fraction * len(pixels))), min_per_label))
-        chosen.append(rng.choice(pixels, size=count, replace=False))
+    for members in pixels:
+        count = min(len(members), max(round(scale * fraction * len(members)), min_per_label))
+        chosen.append(rng.choice(members, size=count, replace=False))
     index = np.sort(np.concatenate(chosen))
     return index, flat[index].astype(np.int64)
 
@@ -114,7 +123,7 @@ def _stage(net: DeepPropNet, params: list[torch.nn.Parameter], patches: torch.Te
            coords: torch.Tensor | None, targets: torch.Tensor, options: LearningOptions,
            generator: torch.Generator, progress: Progress) -> int:
     """One while-loop of Algorithm 2 (lines 3-9 or 10-16); returns the epochs run."""
-    optimizer = torch.optim.Adam(params, lr=options.learning_rate)
+    optimizer = torch.optim.Adam(params, lr=options.learning_rate, fused=True)
     count = len(targets)
     previous = float("inf")
     # Algorithm 2 prints "E - preE > gamma |Omega'|" with preE = 0, which would
@@ -160,6 +169,28 @@ def learn(net: DeepPropNet, features: FeatureImage, index: np.ndarray, targets: 
     coords = features.coords(index)
     labels = torch.as_tensor(targets, device=patches.device)
     net.train()
+    with _single_thread(patches.device):
+        epochs = _schedule(net, patches, coords, labels, options, generator, warm, progress)
+    net.eval()
+    return epochs
+
+
+@contextmanager
+def _single_thread(device: torch.device) -> Iterator[None]:
+    """One CPU thread for the mini-batch steps: batches of 10 patches gain nothing from
+    more, and on a busy machine thread hand-offs made each step many times slower."""
+    threads = torch.get_num_threads()
+    if device.type == "cpu":
+        torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _schedule(net: DeepPropNet, patches: torch.Tensor, coords: torch.Tensor,
+              labels: torch.Tensor, options: LearningOptions, generator: torch.Generator,
+              warm: bool, progress: Progress) -> list[int]:
     if warm or options.schedule == "joint":
         epochs = [_stage(net, list(net.parameters()), patches, coords, labels, options,
                          generator, progress)]
@@ -170,5 +201,4 @@ def learn(net: DeepPropNet, features: FeatureImage, index: np.ndarray, targets: 
         # Stage 2: theta_s and theta_cs were drawn at construction and are still untouched.
         epochs.append(_stage(net, list(net.parameters()), patches, coords, labels, options,
                              generator, subrange(progress, 0.5, 1.0)))
-    net.eval()
     return epochs

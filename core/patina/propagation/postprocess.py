@@ -90,21 +90,23 @@ def levin_affinity(image: np.ndarray) -> sp.csr_matrix:
     return (upper + upper.T).tocsr()
 
 
-def edge_beta(image: np.ndarray) -> np.ndarray:
+def edge_beta(image: np.ndarray, floor: float = 0.1) -> np.ndarray:
     """beta of Eq. 6.16: the morphological erosion of the non-edge pixels, (H, W) float64.
 
     Edges e_i are Canny edges (OpenCV, hysteresis thresholds 30 and 90 on the
     8-bit luminance after a 3 x 3 Gaussian blur); the erosion uses a 3 x 3
-    square, so beta is 0 on edges and their 8 neighbours and 1 elsewhere. The
-    thesis names neither detector nor structuring element.
+    square. The thesis names neither detector nor structuring element.
+    beta is 1 off the eroded edges and ``floor`` (not the thesis's 0) on them:
+    in fine texture every pixel is near an edge, and with beta = 0 there Eq.
+    6.15 would wash a whole textured region out to its surroundings' values.
     """
     color = image if image.shape[2] == 1 else image[:, :, :3]
     luma = color[:, :, 0] if color.shape[2] == 1 else color @ np.array(
         [0.2126, 0.7152, 0.0722], dtype=np.float32)
     grey = np.round(cv2.GaussianBlur(luma.astype(np.float32), (3, 3), 0) * 255).astype(np.uint8)
     non_edge = (cv2.Canny(grey, 30, 90, L2gradient=True) == 0).astype(np.uint8)
-    return cv2.erode(non_edge, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE
-                     ).astype(np.float64)
+    eroded = cv2.erode(non_edge, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    return np.where(eroded > 0, 1.0, floor)
 
 
 class Smoother:
@@ -129,7 +131,7 @@ class Smoother:
         self.laplacian = (sp.diags(degree) - phi).tocsr()  # L = D - Phi
         self.beta = edge_beta(image).ravel()
 
-    def solve(self, values: np.ndarray, beta: np.ndarray | None = None, *, rtol: float = 1e-6,
+    def solve(self, values: np.ndarray, beta: np.ndarray | None = None, *, rtol: float = 1e-4,
               progress: Progress = None) -> np.ndarray:
         """U from Z: solve (B + 2 lambda L) u = B z per channel (Eq. 6.15).
 

@@ -226,7 +226,8 @@ class Propagator:
             report(progress, 1.0, "one label")
             return
         index, targets = subsample(scribbles.labels, self.learning.fraction,
-                                   self.learning.min_per_label, self._rng)
+                                   self.learning.min_per_label, self.learning.max_samples,
+                                   self._rng)
         if self.method == "ip":
             self.model = InstantPropagation(self.image, self.sigma_c, self.sigma_s).fit(
                 index, targets, k, self._rng)
@@ -262,14 +263,13 @@ class Propagator:
         """
         check_progress(progress)
         z = self.estimate(subrange(progress, 0.0, 0.4))
-        if self.postprocess and z.shape[2] > 1:
-            z = self._smooth(z, subrange(progress, 0.4, 0.6))
         if self.refine and z.shape[2] > 1:
+            # GrabCut starts from the estimated maps; Eq. 6.15 then smooths its labels.
             labels = grabcut_refine(self.image, z, self.scribbles.labels,
-                                    progress=subrange(progress, 0.6, 0.9))
+                                    progress=subrange(progress, 0.4, 0.8))
             z = np.eye(z.shape[2], dtype=np.float32)[labels]
-            if self.postprocess:
-                z = self._smooth(z, subrange(progress, 0.9, 1.0))
+        if self.postprocess and z.shape[2] > 1:
+            z = self._smooth(z, subrange(progress, 0.8, 1.0))
         report(progress, 1.0, "done")
         return Segmentation(z.astype(np.float32), np.argmax(z, axis=2).astype(np.int32),
                             self.scribbles.colors.copy())
@@ -287,6 +287,7 @@ class Propagator:
 def _check_learning(options: LearningOptions) -> LearningOptions:
     check_number(options.fraction, "fraction", 0, 1, low_open=True)
     check_number(options.min_per_label, "min_per_label", 1, integer=True)
+    check_number(options.max_samples, "max_samples", 2, integer=True)
     check_number(options.batch_size, "batch_size", 1, integer=True)
     check_number(options.learning_rate, "learning_rate", 0, low_open=True)
     check_number(options.epsilon, "epsilon", 0)

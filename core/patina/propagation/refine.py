@@ -24,7 +24,8 @@ _MIN_SAMPLES = 10  # GrabCut fits 5-component colour models to each side
 
 
 def grabcut_refine(image: np.ndarray, probabilities: np.ndarray, strokes: np.ndarray,
-                   *, iterations: int = 3, progress: Progress = None) -> np.ndarray:
+                   *, iterations: int = 3, max_pixels: int = 200_000,
+                   progress: Progress = None) -> np.ndarray:
     """Refined hard labels from soft maps.
 
     Parameters
@@ -37,12 +38,25 @@ def grabcut_refine(image: np.ndarray, probabilities: np.ndarray, strokes: np.nda
         Stroke labels (-1 off the strokes); they stay fixed.
     iterations : int
         GrabCut iterations per label.
+    max_pixels : int
+        Larger images are cut at a reduced size (area-averaged image and maps,
+        nearest-neighbour strokes) and the labels scaled back; the post-processing
+        that follows restores the edges at full resolution.
 
     Returns
     -------
     (H, W) ndarray of int32
         A label per pixel.
     """
+    h, w = strokes.shape
+    scale = min(1.0, float(np.sqrt(max_pixels / (h * w))))
+    if scale < 1.0:
+        size = (max(1, round(w * scale)), max(1, round(h * scale)))
+        image = cv2.resize(image, size, interpolation=cv2.INTER_AREA).reshape(
+            size[1], size[0], -1)
+        probabilities = cv2.resize(probabilities, size, interpolation=cv2.INTER_AREA).reshape(
+            size[1], size[0], -1)
+        strokes = cv2.resize(strokes, size, interpolation=cv2.INTER_NEAREST)
     bgr = np.round(np.clip(image, 0, 1) * 255).astype(np.uint8)
     bgr = np.repeat(bgr, 3, axis=2) if bgr.shape[2] == 1 else np.ascontiguousarray(bgr[:, :, ::-1])
     k = probabilities.shape[2]
@@ -63,4 +77,7 @@ def grabcut_refine(image: np.ndarray, probabilities: np.ndarray, strokes: np.nda
         kept[:, :, 1] = ~kept[:, :, 0]
     # Kept labels win; among them (or among all, if none kept the pixel) the most probable.
     score = probabilities + kept.astype(np.float32) * 2.0
-    return np.argmax(score, axis=2).astype(np.int32)
+    labels = np.argmax(score, axis=2).astype(np.int32)
+    if scale < 1.0:
+        labels = cv2.resize(labels, (w, h), interpolation=cv2.INTER_NEAREST)
+    return labels

@@ -1,0 +1,176 @@
+"""``patina segment``, ``colorize``, ``recolor`` and ``tone``: edit propagation from strokes."""
+
+from __future__ import annotations
+
+import argparse
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..image import load, save
+from ..inputs import read_scribbles
+from ..progress import subrange
+from ._common import check_outputs, progress_bar
+
+
+def _ev_list(text: str) -> list[float]:
+    """argparse type: ``EV[,EV...]``."""
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected EV values like 1,-0.5, got {text!r}") from None
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected labels like 0,2, got {text!r}") from None
+
+
+def _strokes(args: argparse.Namespace, image: np.ndarray):
+    if getattr(args, "marked", None):
+        return read_scribbles(marked=args.marked, like=image)
+    return read_scribbles(strokes=args.scribbles, like=image)
+
+
+def _options(args: argparse.Namespace) -> dict:
+    options = {"method": args.method, "seed": args.seed}
+    if getattr(args, "full_resolution", False):
+        options["superpixel_fraction"] = None
+    if getattr(args, "no_refine", False):
+        options["refine"] = False
+    return options
+
+
+def run_segment(args: argparse.Namespace) -> int:
+    from ..propagation import segment
+
+    check_outputs([args.out], [args.image, args.scribbles])
+    image = load(args.image)
+    strokes = _strokes(args, image)
+    masks = []
+    if args.masks_dir:
+        masks = [Path(args.masks_dir) / f"mask_{k}.png" for k in range(strokes.n_labels)]
+        Path(args.masks_dir).mkdir(parents=True, exist_ok=True)
+        check_outputs([args.out, *masks], [args.image, args.scribbles])
+    with progress_bar(args, "segment") as progress:
+        result = segment(image, strokes, progress=progress, **_options(args))
+    save(args.out, result.label_image(), inputs=[args.image, args.scribbles])
+    for k, path in enumerate(masks):
+        save(path, result.mask(k), inputs=[args.image, args.scribbles])
+    print(f"wrote {args.out}" + (f" and {len(masks)} masks in {args.masks_dir}" if masks else ""))
+    return 0
+
+
+def run_colorize(args: argparse.Namespace) -> int:
+    from ..propagation import colorize
+
+    inputs = [args.image, args.scribbles, args.marked]
+    check_outputs([args.out], inputs)
+    gray = load(args.image)
+    strokes = _strokes(args, gray)
+    with progress_bar(args, "colorize") as progress:
+        out = colorize(gray, strokes, progress=progress, **_options(args))
+    save(args.out, out, inputs=inputs)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def run_recolor(args: argparse.Namespace) -> int:
+    from ..propagation import recolor
+
+    inputs = [args.image, args.scribbles, args.marked]
+    check_outputs([args.out], inputs)
+    image = load(args.image)
+    strokes = _strokes(args, image)
+    with progress_bar(args, "recolor") as progress:
+        out = recolor(image, strokes, keep=args.keep, progress=progress, **_options(args))
+    save(args.out, out, inputs=inputs)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def run_tone(args: argparse.Namespace) -> int:
+    from ..propagation import tone
+
+    inputs = [args.image, args.scribbles]
+    check_outputs([args.out], inputs)
+    image = load(args.image)
+    strokes = _strokes(args, image)
+    if len(args.exposure) != strokes.n_labels:
+        raise InputError("--exposure", f"{strokes.n_labels} EV values (one per stroke colour, "
+                         "in order of first appearance)", ",".join(map(str, args.exposure)))
+    with progress_bar(args, "tone") as progress:
+        out = tone(image, strokes, args.exposure, progress=progress, **_options(args))
+    save(args.out, out, inputs=inputs)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _common(parser: argparse.ArgumentParser, methods: tuple[str, ...], marked: bool) -> None:
+    parser.add_argument("image", help="input image")
+    group = parser.add_mutually_exclusive_group(required=True)
+    group.add_argument("--scribbles", help="RGBA stroke layer (colour strokes on transparency)")
+    if marked:
+        group.add_argument("--marked", help="the image with colour strokes painted over it "
+                           "(Levin et al. style)")
+    parser.add_argument("--out", required=True, help="output image")
+    parser.add_argument("--method", choices=methods, default="deepprop",
+                        help="propagation method (default: deepprop)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    parser.add_argument("--full-resolution", action="store_true",
+                        help="evaluate the network at every pixel instead of per superpixel")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def register(sub) -> None:
+    parser = sub.add_parser("segment", help="region masks from colour strokes (DeepProp)",
+                            description="Segment an image from colour strokes: LABELS.png "
+                            "paints each pixel with its label's stroke colour.")
+    _common(parser, ("deepprop", "ip"), marked=False)
+    parser.add_argument("--masks-dir", help="write an 8-bit soft mask per label here")
+    parser.add_argument("--no-refine", action="store_true",
+                        help="skip the GrabCut refinement (the thesis's pipeline only)")
+    parser.set_defaults(func=run_segment)
+
+    parser = sub.add_parser("colorize", help="colorize a grey image from colour strokes",
+                            description="Colorize a grey image from colour strokes.")
+    _common(parser, ("deepprop", "ip", "levin"), marked=True)
+    parser.set_defaults(func=run_colorize)
+
+    parser = sub.add_parser("recolor", help="recolour regions of a colour image from strokes",
+                            description="Recolour a colour image from colour strokes, "
+                            "keeping its lightness.")
+    _common(parser, ("deepprop", "ip", "levin"), marked=True)
+    parser.add_argument("--keep", type=_int_list, default=[],
+                        help="labels (0-based, in order of first appearance) whose regions "
+                        "keep their colour, e.g. 0,2")
+    parser.set_defaults(func=run_recolor)
+
+    parser = sub.add_parser("tone", help="per-region exposure from strokes",
+                            description="Adjust exposure per region: one EV value per stroke "
+                            "colour, propagated from the strokes.")
+    _common(parser, ("deepprop", "ip", "levin"), marked=False)
+    parser.add_argument("--exposure", type=_ev_list, required=True,
+                        help="EV per stroke label, comma-separated, e.g. 1,-0.5")
+    parser.set_defaults(func=run_tone)
+
+
+def demo(progress=None) -> list[tuple[str, np.ndarray]]:
+    """Segmentation of scikit-image's chelsea from bundled strokes; the rose colorization."""
+    from ..propagation import colorize, segment
+    from ..samples import load_sample
+
+    cat = load_sample("chelsea")
+    strokes_path = resources.files("patina") / "samples" / "chelsea_strokes.png"
+    strokes = read_scribbles(strokes=load(Path(str(strokes_path))), like=cat)
+    seg = segment(cat, strokes, progress=subrange(progress, 0.0, 0.5))
+    overlay = 0.5 * cat + 0.5 * seg.label_image()
+    gray = load_sample("rose_gray")
+    marked = read_scribbles(marked=load_sample("rose_marked"), like=gray)
+    rose = colorize(gray, marked, progress=subrange(progress, 0.5, 1.0))
+    return [("segment: chelsea (DeepProp)", overlay.astype(np.float32)),
+            ("colorize: rose (DeepProp)", rose)]

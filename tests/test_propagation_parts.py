@@ -1,0 +1,141 @@
+"""Parts of DeepProp: network shapes, loss, sampling, post-processing, superpixels, IP."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import torch
+from scipy.sparse.linalg import spsolve
+
+from patina.propagation.estimate import superpixel_centres, superpixels
+from patina.propagation.features import FeatureImage
+from patina.propagation.instant import InstantPropagation
+from patina.propagation.learning import cross_entropy, subsample
+from patina.propagation.network import DeepPropNet
+from patina.propagation.postprocess import Smoother, edge_beta, levin_affinity
+
+
+@pytest.mark.parametrize("channels", [1, 3])
+def test_network_shapes_and_feature_size(channels):
+    net = DeepPropNet(channels, 4, torch.Generator().manual_seed(0))
+    patches = torch.rand(5, channels, 9, 9)
+    assert net.vfe(patches).shape == (5, 256)  # f_v is 256-dimensional (§6.1.1)
+    probs = net(patches, torch.rand(5, 2))
+    assert probs.shape == (5, 4)
+    assert torch.allclose(probs.sum(1), torch.ones(5))
+    assert net.logits(patches, None).shape == (5, 4)  # stage 1 network without the SFE
+
+
+def test_initialisation_follows_inverse_dimension():
+    net = DeepPropNet(3, 2, torch.Generator().manual_seed(1))
+    std = float(net.vfe[3].weight.detach().std())
+    assert std == pytest.approx(1.0 / (128 * 9), rel=0.05)
+    assert float(net.fc_v.bias.detach().abs().max()) == 0.0
+
+
+def test_resize_labels_keeps_and_adds_rows():
+    gen = torch.Generator().manual_seed(0)
+    net = DeepPropNet(1, 3, gen)
+    old_w = net.le.weight.detach().clone()
+    net.resize_labels([2, None, 0], gen)
+    assert net.le.out_features == 3
+    assert torch.equal(net.le.weight[0], old_w[2])
+    assert torch.equal(net.le.weight[2], old_w[0])
+    assert not torch.equal(net.le.weight[1], old_w[1])
+    net.resize_labels([1], gen)  # labels 0 and 2 removed
+    assert net.le.out_features == 1
+
+
+def test_cross_entropy_matches_definition():
+    logits = torch.tensor([[2.0, -1.0, 0.5], [0.0, 0.0, 30.0]])
+    targets = torch.tensor([0, 2])
+    y = torch.softmax(logits.double(), 1)
+    g = torch.nn.functional.one_hot(targets, 3).double()
+    expected = -(g * y.log() + (1 - g) * (1 - y).log()).sum(1)
+    assert torch.allclose(cross_entropy(logits.double(), targets), expected, rtol=1e-6)
+    assert torch.isfinite(cross_entropy(torch.tensor([[0.0, 200.0]]), torch.tensor([1]))).all()
+
+
+def test_subsample_fraction_minimum_and_cap():
+    labels = np.full((100, 100), -1, np.int32)
+    labels[:50, :40] = 0  # 2000 pixels
+    labels[60:62, :50] = 1  # 100 pixels
+    rng = np.random.default_rng(0)
+    index, targets = subsample(labels, 0.1, 30, 10_000, rng)
+    assert np.sum(targets == 0) == 200 and np.sum(targets == 1) == 30
+    assert np.all(labels.ravel()[index] == targets)
+    index, targets = subsample(labels, 0.5, 30, 210, rng)
+    assert np.sum(targets == 0) == 200 and np.sum(targets == 1) == 30
+    assert len(np.unique(index)) == len(index)
+
+
+def test_features_patch_and_coordinates():
+    image = np.arange(12 * 10, dtype=np.float32).reshape(12, 10, 1) / 120
+    feats = FeatureImage(image, torch.device("cpu"))
+    index = np.array([5 * 10 + 4, 0, 12 * 10 - 1])
+    patches = feats.patches(index).numpy()
+    assert patches.shape == (3, 1, 9, 9)
+    np.testing.assert_array_equal(patches[0, 0], image[1:10, 0:9, 0])
+    assert patches[1, 0, 4, 4] == image[0, 0, 0]
+    np.testing.assert_allclose(feats.coords(index).numpy(), [[4 / 9, 5 / 11], [0, 0], [1, 1]])
+
+
+def test_affinity_symmetric_and_normalised_like_levin():
+    rng = np.random.default_rng(0)
+    image = rng.random((7, 9, 1)).astype(np.float32)
+    phi = levin_affinity(image)
+    assert abs(phi - phi.T).max() < 1e-12
+    assert phi.diagonal().max() == 0 and phi.min() >= 0
+    # Row sums of the symmetrised weights average 1 (each row of w sums to 1).
+    assert np.asarray(phi.sum(axis=1)).mean() == pytest.approx(1.0, abs=1e-9)
+    # Only 3 x 3 neighbours are connected.
+    rows, cols = phi.nonzero()
+    assert np.all(np.abs(rows // 9 - cols // 9) <= 1) and np.all(np.abs(rows % 9 - cols % 9) <= 1)
+
+
+def test_postprocess_solves_eq_6_15_exactly():
+    rng = np.random.default_rng(1)
+    image = rng.random((10, 12, 3)).astype(np.float32)
+    smoother = Smoother(image, lam=5.0)
+    z = rng.random((10, 12, 2))
+    u = smoother.solve(z, rtol=1e-10)
+    beta = smoother.beta
+    system = sp.diags(beta + Smoother.RIDGE) + 10.0 * smoother.laplacian
+    for c in range(2):
+        exact = spsolve(system.tocsc(), beta * z[:, :, c].ravel())
+        np.testing.assert_allclose(u[:, :, c].ravel(), exact, atol=1e-5)
+    constant = smoother.solve(np.full((10, 12), 0.3))
+    np.testing.assert_allclose(constant, 0.3, atol=1e-4)
+
+
+def test_edge_beta_is_low_on_edges_only():
+    image = np.zeros((30, 30, 1), np.float32)
+    image[:, 15:] = 1.0
+    beta = edge_beta(image)
+    assert beta[:, 13:16].max() < 1 and beta[:, :10].min() == 1 and beta[:, 20:].min() == 1
+
+
+def test_superpixels_count_and_centres_inside():
+    rng = np.random.default_rng(0)
+    image = rng.random((60, 80, 3)).astype(np.float32)
+    segments = superpixels(image, 0.02)
+    count = segments.max() + 1
+    assert 0.5 * 0.02 * 4800 <= count <= 2 * 0.02 * 4800
+    assert set(np.unique(segments)) == set(range(count))
+    centres = superpixel_centres(segments)
+    assert np.array_equal(segments.ravel()[centres], np.arange(count))
+
+
+def test_instant_propagation_reproduces_strokes():
+    image = np.zeros((20, 20, 3), np.float32)
+    image[:, 10:] = 1.0
+    labels = np.full((20, 20), -1, np.int32)
+    labels[:, 2] = 0
+    labels[:, 17] = 1
+    index = np.flatnonzero(labels.ravel() >= 0)
+    model = InstantPropagation(image).fit(index, labels.ravel()[index], 2,
+                                          np.random.default_rng(0))
+    probs = model(np.arange(400))
+    assert np.all(model.weights >= 0)
+    np.testing.assert_allclose(probs.sum(1), 1.0)
+    assert np.all(np.argmax(probs, 1).reshape(20, 20)[:, :10] == 0)
+    assert np.all(np.argmax(probs, 1).reshape(20, 20)[:, 10:] == 1)
