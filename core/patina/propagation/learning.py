@@ -48,8 +48,12 @@ class LearningOptions:
         error over the training data is below epsilon |Omega'| or fell by less
         than gamma |Omega'| in the last epoch.
     max_epochs : int
-        Budget cap on epochs per stage, for when the stopping rule is slow to
-        fire; keeps learning within interactive time on a CPU.
+        Cap on epochs per stage, for when the stopping rule is slow to fire.
+    max_steps : int
+        Budget cap on mini-batch steps per stage (a stage ends after the step
+        that reaches it, with a last check of the error): the stopping rule counts
+        epochs, whose cost grows with |Omega'|, and this keeps learning within
+        interactive time on a CPU. Not in the thesis.
     schedule : {"two-stage", "joint"}
         Algorithm 2, or the naive joint training of Eq. 6.11.
     """
@@ -61,7 +65,8 @@ class LearningOptions:
     learning_rate: float = 1e-3
     epsilon: float = 0.01
     gamma: float = 0.01
-    max_epochs: int = 4
+    max_epochs: int = 50
+    max_steps: int = 150
     schedule: str = "two-stage"
 
 
@@ -126,6 +131,7 @@ def _stage(net: DeepPropNet, params: list[torch.nn.Parameter], patches: torch.Te
     optimizer = torch.optim.Adam(params, lr=options.learning_rate, fused=True)
     count = len(targets)
     previous = float("inf")
+    steps = 0
     # Algorithm 2 prints "E - preE > gamma |Omega'|" with preE = 0, which would
     # stop after the first epoch; the text says the rule aborts when the error no
     # longer converges, so a stage stops when it fell by less than gamma |Omega'|.
@@ -139,9 +145,14 @@ def _stage(net: DeepPropNet, params: list[torch.nn.Parameter], patches: torch.Te
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
+            steps += 1
+            if steps >= options.max_steps:
+                break
         error = _error(net, patches, coords, targets)
-        report(progress, epoch / options.max_epochs, f"epoch {epoch}: E/|Ω'| = {error / count:.3f}")
-        if error < options.epsilon * count or previous - error < options.gamma * count:
+        report(progress, max(epoch / options.max_epochs, steps / options.max_steps),
+               f"epoch {epoch}: E/|Ω'| = {error / count:.3f}")
+        if (error < options.epsilon * count or previous - error < options.gamma * count
+                or steps >= options.max_steps):
             break
         previous = error
     return epoch

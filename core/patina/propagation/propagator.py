@@ -293,5 +293,6 @@ def _check_learning(options: LearningOptions) -> LearningOptions:
     check_number(options.epsilon, "epsilon", 0)
     check_number(options.gamma, "gamma", 0)
     check_number(options.max_epochs, "max_epochs", 1, integer=True)
+    check_number(options.max_steps, "max_steps", 1, integer=True)
     check_choice(options.schedule, "schedule", ("two-stage", "joint"))
     return options

@@ -1,0 +1,207 @@
+"""DeepProp end to end: synthetic scenes with known answers, updates, applications, bad input."""
+
+import numpy as np
+import pytest
+
+import patina
+from patina import InputError, Scribbles
+from patina.errors import Cancelled
+from patina.image import rgb_to_lab
+
+FAST = {"max_epochs": 3}
+
+
+def _f1(pred, truth):
+    tp = np.sum(pred & truth)
+    precision, recall = tp / max(pred.sum(), 1), tp / truth.sum()
+    return 2 * precision * recall / max(precision + recall, 1e-9)
+
+
+@pytest.fixture(scope="module")
+def texture_scene():
+    """Quadrants of horizontal and vertical stripes with the same two grey values."""
+    n = 64
+    yy, xx = np.mgrid[:n, :n]
+    horizontal = np.where(yy % 2 == 0, 0.2, 0.8)
+    vertical = np.where(xx % 2 == 0, 0.2, 0.8)
+    truth = (yy < n // 2) == (xx < n // 2)  # top-left and bottom-right: horizontal stripes
+    image = np.where(truth, horizontal, vertical).astype(np.float32)
+    labels = np.full((n, n), -1, np.int32)
+    labels[4:28, 8:10] = 0  # top-left quadrant only
+    labels[4:28, 40:42] = 1  # top-right quadrant only
+    return image, Scribbles.from_labels(labels), truth
+
+
+def test_texture_separates_regions_of_one_colour(texture_scene):
+    image, strokes, truth = texture_scene
+    seg = patina.segment(image, strokes, refine=False, **FAST)
+    assert _f1(seg.labels == 0, truth) >= 0.9
+    # Colour-only propagation (IP without the spatial term) cannot tell the stripes apart.
+    colour_only = patina.segment(image, strokes, method="ip", sigma_s=0.0, refine=False)
+    assert _f1(colour_only.labels == 0, truth) < 0.8
+
+
+@pytest.fixture(scope="module")
+def two_squares():
+    image = np.zeros((48, 64, 3), np.float32)
+    image[18:30, 6:18] = 1.0
+    image[18:30, 46:58] = 1.0
+    labels = np.full((48, 64), -1, np.int32)
+    labels[22:26, 9:15] = 0
+    labels[22:26, 49:55] = 1
+    labels[4:6, 5:60] = 2
+    labels[42:44, 5:60] = 2
+    colors = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
+    return image, Scribbles(labels, colors)  # labels as numbered here
+
+
+def test_spatial_features_separate_objects_of_one_colour(two_squares):
+    image, strokes = two_squares
+    seg = patina.segment(image, strokes, refine=False, **FAST)
+    assert np.mean(seg.labels[18:30, 6:18] == 0) >= 0.9
+    assert np.mean(seg.labels[18:30, 46:58] == 1) >= 0.9
+    assert np.mean(seg.labels[34:48] == 2) >= 0.9
+    np.testing.assert_allclose(seg.probabilities.sum(axis=2), 1.0, atol=1e-5)
+    assert seg.probabilities.dtype == np.float32 and seg.labels.dtype == np.int32
+    np.testing.assert_array_equal(seg.labels, np.argmax(seg.probabilities, axis=2))
+    assert seg.mask(1).shape == (48, 64)
+
+
+def test_refined_segmentation_keeps_strokes_and_regions(two_squares):
+    image, strokes = two_squares
+    seg = patina.segment(image, strokes, **FAST)
+    on = strokes.labels >= 0
+    assert np.mean(seg.labels[on] == strokes.labels[on]) >= 0.99
+    assert np.mean(seg.labels[18:30, 6:18] == 0) >= 0.9
+
+
+def test_same_seed_same_result_and_grey_input(two_squares):
+    image, strokes = two_squares
+    grey = image[:, :, 0]
+    first = patina.segment(grey, strokes, seed=3, **FAST)
+    second = patina.segment(grey, strokes, seed=3, **FAST)
+    np.testing.assert_array_equal(first.probabilities, second.probabilities)
+    assert np.mean(first.labels[18:30, 6:18] == 0) >= 0.9
+
+
+def test_update_adds_and_removes_labels_like_a_fresh_fit(two_squares):
+    image, strokes = two_squares
+    three = strokes.labels.copy()
+    two = np.where(three == 1, -1, three)  # the right square's stroke not drawn yet
+    colors = strokes.colors
+    two = np.where(two == 2, 1, two)
+    prop = patina.Propagator(image, refine=False, **FAST).fit(Scribbles(two, colors[[0, 2]]))
+    assert prop.predict().n_labels == 2
+    prop.update(strokes)
+    updated = prop.predict()
+    fresh = patina.Propagator(image, refine=False, **FAST).fit(strokes).predict()
+    assert prop.net.n_labels == 3 and len(prop.epochs) == 1  # warm start: one stage
+    assert np.mean(updated.labels == fresh.labels) >= 0.95
+    np.testing.assert_allclose(updated.colors, fresh.colors)
+    # Remove the background label: its estimator row goes, the others stay.
+    fewer = np.where(three == 2, -1, three)
+    prop.update(Scribbles(fewer, colors[:2]))
+    assert prop.net.n_labels == 2
+    result = prop.predict()
+    assert result.labels[24, 12] == 0 and result.labels[24, 52] == 1
+
+
+def test_single_label_gives_the_whole_image():
+    image = np.random.default_rng(0).random((20, 20, 3)).astype(np.float32)
+    labels = np.full((20, 20), -1, np.int32)
+    labels[5, 5:10] = 0
+    seg = patina.segment(image, Scribbles.from_labels(labels))
+    assert np.all(seg.labels == 0) and np.all(seg.probabilities == 1.0)
+
+
+def test_bad_inputs_raise_input_error(two_squares):
+    image, strokes = two_squares
+    empty = np.zeros((48, 64, 4), np.float32)
+    with pytest.raises(InputError, match="stroke"):
+        patina.segment(image, empty)
+    with pytest.raises(InputError, match="size"):
+        patina.segment(image[:40], strokes)
+    small_labels = np.full((8, 8), -1, np.int32)
+    small_labels[1, 1], small_labels[6, 6] = 0, 1
+    with pytest.raises(InputError, match="9 x 9"):
+        patina.segment(np.zeros((8, 8)), Scribbles.from_labels(small_labels))
+    nan = image.copy()
+    nan[0, 0, 0] = np.nan
+    with pytest.raises(InputError, match="finite"):
+        patina.segment(nan, strokes)
+    with pytest.raises(InputError, match="method"):
+        patina.segment(image, strokes, method="magic")
+    with pytest.raises(InputError):
+        patina.segment(image, strokes, batch_size=0)
+    with pytest.raises(InputError):
+        patina.segment(image, strokes, no_such_option=1)
+    with pytest.raises(InputError, match="exposure"):
+        patina.tone(image, strokes, [1.0])
+
+
+def test_rgba_stroke_layer_is_accepted(two_squares):
+    image, strokes = two_squares
+    layer = np.zeros((48, 64, 4), np.float32)
+    on = strokes.labels >= 0
+    layer[on, :3] = strokes.colors[strokes.labels[on]]
+    layer[on, 3] = 1.0
+    seg = patina.segment(image, layer, refine=False, **FAST)
+    assert seg.n_labels == 3
+    np.testing.assert_allclose(seg.colors, strokes.colors, atol=1 / 255)
+
+
+def test_cancel_propagates(two_squares):
+    image, strokes = two_squares
+
+    def cancel(fraction, message):
+        if fraction > 0.1:
+            raise Cancelled
+
+    with pytest.raises(Cancelled):
+        patina.segment(image, strokes, progress=cancel, **FAST)
+
+
+def test_colorize_keeps_lightness_and_follows_strokes(two_squares):
+    image, _ = two_squares
+    grey = 0.2 + 0.6 * image[:, :, 0]
+    labels = np.full((48, 64), -1, np.int32)
+    labels[22:26, 9:15] = 0
+    labels[4:6, 5:60] = 1
+    strokes = Scribbles.from_labels(labels, np.array([[0.9, 0.2, 0.2], [0.2, 0.3, 0.9]]))
+    for method in ("deepprop", "levin"):
+        out = patina.colorize(grey, strokes, method=method, **({} if method == "levin" else FAST))
+        assert out.shape == (48, 64, 3) and out.dtype == np.float32
+        lab = rgb_to_lab(out)
+        grey_l = rgb_to_lab(np.repeat(grey[:, :, None], 3, axis=2))[:, :, 0]
+        assert np.median(np.abs(lab[:, :, 0] - grey_l)) < 1.0
+        assert lab[24, 12, 1] > 10  # reddish square (positive a*)
+        assert lab[40, 30, 2] < -10  # bluish background (negative b*)
+
+
+def test_recolor_keeps_alpha_and_kept_label(two_squares):
+    image, strokes = two_squares
+    rgba = np.concatenate([image * 0.5 + 0.25, np.full((48, 64, 1), 0.7, np.float32)], axis=2)
+    rgba[18:30, 6:18, :3] = [0.8, 0.7, 0.2]
+    out = patina.recolor(rgba, strokes, keep=[2], **FAST)
+    assert out.shape == rgba.shape
+    np.testing.assert_array_equal(out[:, :, 3], rgba[:, :, 3])
+    # The kept background keeps its (grey) colour; the left square turns the stroke colour.
+    np.testing.assert_allclose(out[44, 30, :3], rgba[44, 30, :3], atol=0.02)
+    target = rgb_to_lab(strokes.colors[None])[0, 0, 1:]
+    assert np.allclose(rgb_to_lab(out[None, 24, 12, :3])[0, 0, 1:], target, atol=8)
+
+
+def test_tone_applies_exposure_per_region(two_squares):
+    image, strokes = two_squares
+    base = (0.2 + 0.3 * image).astype(np.float32)
+    out = patina.tone(base, strokes, [1.0, 0.0, -1.0], method="levin")
+    linear = patina.image.srgb_to_linear
+    ratio_left = linear(out)[24, 12, 0] / linear(base)[24, 12, 0]
+    ratio_bg = linear(out)[2, 30, 0] / linear(base)[2, 30, 0]
+    assert ratio_left == pytest.approx(2.0, rel=0.05)
+    assert ratio_bg == pytest.approx(0.5, rel=0.05)
+    assert out[24, 52, 0] == pytest.approx(base[24, 52, 0], abs=0.01)
+    curves = [None, np.array([[0, 0], [1, 0.5]]), None]
+    halved = patina.tone(base, strokes, [0.0, 0.0, 0.0], method="levin", curves=curves)
+    assert halved[24, 52, 0] == pytest.approx(base[24, 52, 0] / 2, abs=0.01)
+    assert halved[24, 12, 0] == pytest.approx(base[24, 12, 0], abs=0.01)
