@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import glob
 import multiprocessing
-import os
 import resource
 import time
 from pathlib import Path
@@ -162,8 +161,8 @@ def colorization(data: Path) -> None:
                 ["image: method", "PSNR dB", "mean dE2000", "seconds"], rows)
 
 
-def _scene(height: int, width: int, stroke_width: int, labels: int = 2, strokes: int = 20,
-           seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def _scene(height: int, width: int, stroke_width: int, length_fraction: float,
+           labels: int = 2, strokes: int = 20, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """scikit-image's coffee at the given size with ``strokes`` random straight strokes."""
     from skimage import data, transform
 
@@ -171,7 +170,7 @@ def _scene(height: int, width: int, stroke_width: int, labels: int = 2, strokes:
         np.float32)
     rng = np.random.default_rng(seed)
     out = np.full((height, width), -1, np.int32)
-    length = int(width * 0.12)
+    length = int(width * length_fraction)
     for i in range(strokes + 1):  # the last one is the stroke an update adds
         canvas = np.zeros((height, width), np.uint8)
         x0 = int(rng.integers(width // 10, width - width // 10 - length))
@@ -184,7 +183,7 @@ def _scene(height: int, width: int, stroke_width: int, labels: int = 2, strokes:
 
 
 def _big_case(queue) -> None:
-    image, labels = _scene(1200, 1800, 4)
+    image, labels = _scene(1200, 1800, 4, 0.10)
     labels[labels > 10] = -1
     strokes = Scribbles.from_labels(labels)
     start = time.perf_counter()
@@ -202,7 +201,7 @@ def _big_case(queue) -> None:
 def speed() -> None:
     from skimage.segmentation import random_walker
 
-    image, all_labels = _scene(413, 620, 5)
+    image, all_labels = _scene(413, 620, 4, 0.12)
     labels = np.where(all_labels > 10, -1, all_labels)
     added = np.where(all_labels > 10, 0, all_labels)
     strokes, more = Scribbles(labels, _COLORS), Scribbles(added, _COLORS)
