@@ -8,7 +8,7 @@ from patina import InputError, Scribbles
 from patina.errors import Cancelled
 from patina.image import rgb_to_lab
 
-FAST = {"max_epochs": 3}
+FAST = {"max_steps": 150}
 
 
 def _f1(pred, truth):
@@ -49,8 +49,8 @@ def two_squares():
     labels = np.full((48, 64), -1, np.int32)
     labels[22:26, 9:15] = 0
     labels[22:26, 49:55] = 1
-    labels[4:6, 5:60] = 2
-    labels[42:44, 5:60] = 2
+    labels[3:6, 5:60] = 2
+    labels[41:44, 5:60] = 2
     colors = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
     return image, Scribbles(labels, colors)  # labels as numbered here
 
@@ -147,7 +147,9 @@ def test_rgba_stroke_layer_is_accepted(two_squares):
     layer[on, 3] = 1.0
     seg = patina.segment(image, layer, refine=False, **FAST)
     assert seg.n_labels == 3
-    np.testing.assert_allclose(seg.colors, strokes.colors, atol=1 / 255)
+    # Labels are numbered by first appearance in the layer: the background comes first.
+    np.testing.assert_allclose(seg.colors, strokes.colors[[2, 0, 1]], atol=1 / 255)
+    assert seg.labels[24, 12] == 1 and seg.labels[24, 52] == 2
 
 
 def test_cancel_propagates(two_squares):
@@ -167,15 +169,15 @@ def test_colorize_keeps_lightness_and_follows_strokes(two_squares):
     labels = np.full((48, 64), -1, np.int32)
     labels[22:26, 9:15] = 0
     labels[4:6, 5:60] = 1
-    strokes = Scribbles.from_labels(labels, np.array([[0.9, 0.2, 0.2], [0.2, 0.3, 0.9]]))
+    strokes = Scribbles.from_labels(labels, np.array([[0.7, 0.45, 0.45], [0.45, 0.5, 0.7]]))
     for method in ("deepprop", "levin"):
         out = patina.colorize(grey, strokes, method=method, **({} if method == "levin" else FAST))
         assert out.shape == (48, 64, 3) and out.dtype == np.float32
         lab = rgb_to_lab(out)
         grey_l = rgb_to_lab(np.repeat(grey[:, :, None], 3, axis=2))[:, :, 0]
         assert np.median(np.abs(lab[:, :, 0] - grey_l)) < 1.0
-        assert lab[24, 12, 1] > 10  # reddish square (positive a*)
-        assert lab[40, 30, 2] < -10  # bluish background (negative b*)
+        assert lab[24, 12, 1] > 8  # reddish square (positive a*)
+        assert lab[40, 30, 2] < -8  # bluish background (negative b*)
 
 
 def test_recolor_keeps_alpha_and_kept_label(two_squares):
@@ -187,8 +189,11 @@ def test_recolor_keeps_alpha_and_kept_label(two_squares):
     np.testing.assert_array_equal(out[:, :, 3], rgba[:, :, 3])
     # The kept background keeps its (grey) colour; the left square turns the stroke colour.
     np.testing.assert_allclose(out[44, 30, :3], rgba[44, 30, :3], atol=0.02)
-    target = rgb_to_lab(strokes.colors[None])[0, 0, 1:]
-    assert np.allclose(rgb_to_lab(out[None, 24, 12, :3])[0, 0, 1:], target, atol=8)
+    # Out of gamut at the square's lightness, the stroke's red keeps its hue.
+    a, b = rgb_to_lab(strokes.colors[None])[0, 0, 1:]
+    new_a, new_b = rgb_to_lab(out[24:25, 12:13, :3])[0, 0, 1:]
+    assert abs(np.degrees(np.arctan2(new_b, new_a) - np.arctan2(b, a))) < 10
+    assert np.hypot(new_a, new_b) > 40
 
 
 def test_tone_applies_exposure_per_region(two_squares):

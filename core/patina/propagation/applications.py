@@ -22,8 +22,6 @@ from .propagator import METHODS, Propagator, Segmentation, as_scribbles
 __all__ = ["colorize", "propagate_values", "recolor", "segment", "tone"]
 
 VALUE_METHODS = (*METHODS, "levin")
-#: Data weight of the stroke pixels for ``method="levin"``: near-hard constraints.
-LEVIN_WEIGHT = 1e3
 
 
 def segment(image: object, scribbles: object, *, method: str = "deepprop", seed: int = 0,
@@ -84,7 +82,8 @@ def propagate_values(image: np.ndarray, scribbles: object, table: np.ndarray, *,
         The value of each label.
     method : {"deepprop", "ip", "levin"}
         ``"levin"`` is Levin et al.'s (2004) interpolation: Eq. 6.15 with its
-        data term on the stroke pixels only (values fixed there).
+        data term on the stroke pixels only, values fixed there
+        (:meth:`Smoother.interpolate`).
 
     Returns
     -------
@@ -100,8 +99,8 @@ def propagate_values(image: np.ndarray, scribbles: object, table: np.ndarray, *,
         known = strokes.labels >= 0
         values = np.zeros((*propagator.shape, table.shape[1]))
         values[known] = table[strokes.labels[known]]
-        out = propagator.smoother.solve(values, beta=known * LEVIN_WEIGHT,
-                                        progress=subrange(progress, 0.2, 1.0))
+        out = propagator.smoother.interpolate(values, known,
+                                              progress=subrange(progress, 0.2, 1.0))
         report(progress, 1.0, "done")
         return out
     propagator.fit(strokes, subrange(progress, 0.0, 0.6))

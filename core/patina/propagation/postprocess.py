@@ -156,3 +156,37 @@ class Smoother:
                               maxiter=2000)
             report(progress, (c + 1) / z.shape[1], "post-processing")
         return out.reshape(np.shape(values)).astype(np.float32)
+
+    def interpolate(self, values: np.ndarray, known: np.ndarray, *, rtol: float = 1e-6,
+                    progress: Progress = None) -> np.ndarray:
+        """Levin et al.'s (2004) colorization: values fixed where ``known``, L u = 0 elsewhere.
+
+        This is Eq. 6.15 with its data term on the known pixels only, in the limit
+        of an infinite weight: the reduced system L_uu u_u = -L_uk z_k is solved per
+        channel by conjugate gradients.
+
+        Parameters
+        ----------
+        values : (H, W) or (H, W, C) ndarray
+            The values to keep at the known pixels (others are ignored).
+        known : (H, W) ndarray of bool
+
+        Returns
+        -------
+        ndarray of float32, the shape of ``values``
+        """
+        known = np.asarray(known, dtype=bool).ravel()
+        z = np.asarray(values, dtype=np.float64).reshape(known.size, -1)
+        unknown = ~known
+        system = (self.laplacian[unknown][:, unknown] + sp.diags(
+            np.full(int(unknown.sum()), self.RIDGE))).tocsr()
+        coupling = self.laplacian[unknown][:, known]
+        precondition = sp.diags(1.0 / system.diagonal())
+        out = z.copy()
+        for c in range(z.shape[1]):
+            rhs = -(coupling @ z[known, c])
+            start = np.full(int(unknown.sum()), z[known, c].mean())
+            out[unknown, c], _ = cg(system, rhs, x0=start, rtol=rtol, M=precondition,
+                                    maxiter=20000)
+            report(progress, (c + 1) / z.shape[1], "interpolating")
+        return out.reshape(np.shape(values)).astype(np.float32)
