@@ -29,7 +29,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 from _common import print_table
-
 from patina.image import load
 from patina.inputs import Scribbles, read_scribbles
 from patina.propagation import Propagator, colorize
@@ -73,9 +72,9 @@ def _without_last_stroke(labels: np.ndarray) -> np.ndarray:
     return fewer
 
 
-def _timed(fn):
+def _timed(fn, *args, **kwargs):
     start = time.perf_counter()
-    out = fn()
+    out = fn(*args, **kwargs)
     return out, time.perf_counter() - start
 
 
@@ -91,11 +90,8 @@ def quality(data: Path, limit: int | None) -> None:
     for name, image, labels, trimap in _grabcut_items(data, limit):
         strokes = Scribbles(labels, _COLORS)
 
-        def fit_predict(refine=True):
-            prop = Propagator(image, refine=refine)
-            fit, t_fit = _timed(lambda p=prop: p.fit(strokes))
-            return prop, t_fit
-        prop, t_fit = fit_predict()
+        prop = Propagator(image)
+        _, t_fit = _timed(prop.fit, strokes)
         seg, t_pred = _timed(prop.predict)
         scores[methods[0]].append(_f1(seg.probabilities[:, :, 0] >= 0.5, trimap))
         times[methods[0]].append(t_fit + t_pred)
@@ -106,25 +102,27 @@ def quality(data: Path, limit: int | None) -> None:
         # Update: fit without one stroke, then add it; compare with the fresh fit above.
         partial = Propagator(image).fit(Scribbles(_without_last_stroke(labels), _COLORS))
         partial.predict()
-        _, t_up = _timed(lambda: partial.update(strokes))
+        _, t_up = _timed(partial.update, strokes)
         up, t_up_pred = _timed(partial.predict)
         scores[methods[2]].append(_f1(up.probabilities[:, :, 0] >= 0.5, trimap))
         times[methods[2]].append(t_up + t_up_pred)
         learn_fresh.append(t_fit)
         learn_update.append(t_up)
-        ip, t_ip = _timed(lambda: Propagator(image, method="ip", refine=False).fit(strokes)
-                          .predict())
+        ip_prop = Propagator(image, method="ip", refine=False)
+        _, t_ip_fit = _timed(ip_prop.fit, strokes)
+        ip, t_ip = _timed(ip_prop.predict)
+        t_ip += t_ip_fit
         scores[methods[3]].append(_f1(ip.probabilities[:, :, 0] >= 0.5, trimap))
         times[methods[3]].append(t_ip)
-        rw, t_rw = _timed(lambda: random_walker(image, labels + 1, channel_axis=-1))
+        rw, t_rw = _timed(random_walker, image, labels + 1, channel_axis=-1)
         scores[methods[4]].append(_f1(rw == 1, trimap))
         times[methods[4]].append(t_rw)
         mask = np.full(labels.shape, cv2.GC_PR_BGD, np.uint8)
         mask[labels == 0] = cv2.GC_FGD
         mask[labels == 1] = cv2.GC_BGD
         bgr = np.ascontiguousarray(np.round(image[:, :, ::-1] * 255).astype(np.uint8))
-        _, t_gc = _timed(lambda m=mask, b=bgr: cv2.grabCut(
-            b, m, None, np.zeros((1, 65)), np.zeros((1, 65)), 5, cv2.GC_INIT_WITH_MASK))
+        _, t_gc = _timed(cv2.grabCut, bgr, mask, None, np.zeros((1, 65)), np.zeros((1, 65)), 5,
+                         cv2.GC_INIT_WITH_MASK)
         scores[methods[5]].append(_f1((mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD), trimap))
         times[methods[5]].append(t_gc)
         print(f"  {name}: " + ", ".join(f"{m.split(' (')[0][:22]} {scores[m][-1][2]:.3f}"
@@ -153,7 +151,7 @@ def colorization(data: Path) -> None:
         truth = load(root / f"{name}_color_gt.jpg")[:, :, :3]
         strokes = read_scribbles(marked=load(root / f"{name}_marked.png"), like=gray)
         for method in ("deepprop", "ip", "levin"):
-            out, seconds = _timed(lambda m=method: colorize(gray, strokes, method=m))
+            out, seconds = _timed(colorize, gray, strokes, method=method)
             mse = float(np.mean((out - truth) ** 2))
             delta = float(np.mean(deltaE_ciede2000(rgb2lab(out), rgb2lab(truth))))
             rows.append([f"{name}: {method}", 10 * np.log10(1.0 / mse), delta, seconds])
@@ -205,14 +203,14 @@ def speed() -> None:
     labels = np.where(all_labels > 10, -1, all_labels)
     added = np.where(all_labels > 10, 0, all_labels)
     strokes, more = Scribbles(labels, _COLORS), Scribbles(added, _COLORS)
-    _, t_rw = _timed(lambda: random_walker(image, labels + 1, channel_axis=-1))
+    _, t_rw = _timed(random_walker, image, labels + 1, channel_axis=-1)
     prop = Propagator(image, refine=False)
-    _, t_fit = _timed(lambda: prop.fit(strokes))
+    _, t_fit = _timed(prop.fit, strokes)
     _, t_pred = _timed(prop.predict)
     prop.refine = True
     _, t_refine = _timed(prop.predict)
     prop.refine = False
-    _, t_up = _timed(lambda: prop.update(more))
+    _, t_up = _timed(prop.update, more)
     _, t_up_pred = _timed(prop.predict)
     rows = [["random_walker", t_rw],
             ["DeepProp: learn + estimate + post-process", t_fit + t_pred],

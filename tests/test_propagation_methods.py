@@ -1,9 +1,8 @@
 """DeepProp end to end: synthetic scenes with known answers, updates, applications, bad input."""
 
 import numpy as np
-import pytest
-
 import patina
+import pytest
 from patina import InputError, Scribbles
 from patina.errors import Cancelled
 from patina.image import rgb_to_lab

@@ -68,7 +68,7 @@ def run_segment(args: argparse.Namespace) -> int:
 def run_colorize(args: argparse.Namespace) -> int:
     from ..propagation import colorize
 
-    inputs = [args.image, args.scribbles, args.marked]
+    inputs = [p for p in (args.image, args.scribbles, args.marked) if p]
     check_outputs([args.out], inputs)
     gray = load(args.image)
     strokes = _strokes(args, gray)
@@ -82,7 +82,7 @@ def run_colorize(args: argparse.Namespace) -> int:
 def run_recolor(args: argparse.Namespace) -> int:
     from ..propagation import recolor
 
-    inputs = [args.image, args.scribbles, args.marked]
+    inputs = [p for p in (args.image, args.scribbles, args.marked) if p]
     check_outputs([args.out], inputs)
     image = load(args.image)
     strokes = _strokes(args, image)
@@ -96,7 +96,7 @@ def run_recolor(args: argparse.Namespace) -> int:
 def run_tone(args: argparse.Namespace) -> int:
     from ..propagation import tone
 
-    inputs = [args.image, args.scribbles]
+    inputs = [p for p in (args.image, args.scribbles, getattr(args, "marked", None)) if p]
     check_outputs([args.out], inputs)
     image = load(args.image)
     strokes = _strokes(args, image)

@@ -1,0 +1,69 @@
+"""The segment, colorize, recolor and tone subcommands, and the demo panels."""
+
+import numpy as np
+import pytest
+from patina.cli import main
+from patina.commands import propagate
+from patina.image import load, save
+
+
+@pytest.fixture()
+def files(tmp_path):
+    image = np.full((40, 48, 3), 0.2, np.float32)
+    image[10:30, 24:] = 0.8
+    strokes = np.zeros((40, 48, 4), np.float32)
+    strokes[14:26, 4:8] = [1, 0, 0, 1]  # red on the dark left
+    strokes[14:26, 36:40] = [0, 0, 1, 1]  # blue on the light right
+    save(tmp_path / "image.png", image)
+    save(tmp_path / "strokes.png", strokes)
+    marked = image.copy()
+    marked[strokes[:, :, 3] > 0] = strokes[strokes[:, :, 3] > 0, :3]
+    save(tmp_path / "marked.png", marked)
+    return tmp_path
+
+
+def test_segment_writes_labels_and_masks(files):
+    out = files / "labels.png"
+    code = main(["segment", str(files / "image.png"), "--scribbles", str(files / "strokes.png"),
+                 "--out", str(out), "--masks-dir", str(files / "masks"), "--quiet"])
+    assert code == 0
+    labels = load(out)
+    np.testing.assert_allclose(labels[20, 2], [1, 0, 0], atol=1 / 255)
+    np.testing.assert_allclose(labels[20, 44], [0, 0, 1], atol=1 / 255)
+    masks = [load(files / "masks" / f"mask_{k}.png")[:, :, 0] for k in range(2)]
+    np.testing.assert_allclose(masks[0] + masks[1], 1.0, atol=2 / 255)
+    assert masks[0][20, 2] > 0.9 and masks[1][20, 44] > 0.9
+
+
+def test_colorize_recolor_and_tone_from_the_command_line(files):
+    image, strokes = str(files / "image.png"), str(files / "strokes.png")
+    assert main(["colorize", image, "--marked", str(files / "marked.png"), "--method", "levin",
+                 "--out", str(files / "color.png"), "--quiet"]) == 0
+    color = load(files / "color.png")
+    assert color.shape == (40, 48, 3) and color[20, 2, 0] > color[20, 2, 2]
+    assert main(["recolor", image, "--scribbles", strokes, "--method", "levin", "--keep", "1",
+                 "--out", str(files / "recolor.png"), "--quiet"]) == 0
+    assert main(["tone", image, "--scribbles", strokes, "--exposure", "1,0", "--method", "levin",
+                 "--out", str(files / "tone.png"), "--quiet"]) == 0
+    toned = load(files / "tone.png")
+    assert toned[20, 2, 0] > 0.25 and abs(toned[20, 44, 0] - 0.8) < 0.02
+
+
+def test_bad_command_line_input_exits_2(files, capsys):
+    image, strokes = str(files / "image.png"), str(files / "strokes.png")
+    code = main(["tone", image, "--scribbles", strokes, "--exposure", "1",
+                 "--out", str(files / "tone.png"), "--quiet"])
+    assert code == 2 and "exposure" in capsys.readouterr().err
+    assert not (files / "tone.png").exists()
+    code = main(["segment", image, "--scribbles", image, "--out", str(files / "x.png")])
+    assert code == 2
+    code = main(["segment", image, "--scribbles", strokes, "--out", image])
+    assert code == 2
+
+
+def test_demo_panels():
+    panels = propagate.demo()
+    assert [title.split(":")[0] for title, _ in panels] == ["segment", "colorize"]
+    for _, array in panels:
+        assert array.ndim == 3 and array.shape[2] == 3 and array.dtype == np.float32
+        assert 0 <= array.min() and array.max() <= 1
