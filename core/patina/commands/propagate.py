@@ -65,32 +65,28 @@ def run_segment(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_colorize(args: argparse.Namespace) -> int:
-    from ..propagation import colorize
-
-    inputs = [p for p in (args.image, args.scribbles, args.marked) if p]
-    check_outputs([args.out], inputs)
-    gray = load(args.image)
-    strokes = _strokes(args, gray)
-    with progress_bar(args, "colorize") as progress:
-        out = colorize(gray, strokes, progress=progress, **_options(args))
-    save(args.out, out, inputs=inputs)
-    print(f"wrote {args.out}")
-    return 0
-
-
-def run_recolor(args: argparse.Namespace) -> int:
-    from ..propagation import recolor
+def _run_image(args: argparse.Namespace, name: str, **extra) -> int:
+    """colorize or recolor: one image in, one image out."""
+    from .. import propagation
 
     inputs = [p for p in (args.image, args.scribbles, args.marked) if p]
     check_outputs([args.out], inputs)
     image = load(args.image)
     strokes = _strokes(args, image)
-    with progress_bar(args, "recolor") as progress:
-        out = recolor(image, strokes, keep=args.keep, progress=progress, **_options(args))
+    with progress_bar(args, name) as progress:
+        out = getattr(propagation, name)(image, strokes, progress=progress, **extra,
+                                         **_options(args))
     save(args.out, out, inputs=inputs)
     print(f"wrote {args.out}")
     return 0
+
+
+def run_colorize(args: argparse.Namespace) -> int:
+    return _run_image(args, "colorize")
+
+
+def run_recolor(args: argparse.Namespace) -> int:
+    return _run_image(args, "recolor", keep=args.keep)
 
 
 def run_tone(args: argparse.Namespace) -> int:

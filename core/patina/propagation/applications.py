@@ -164,13 +164,14 @@ def recolor(image: object, scribbles: object, *, method: str = "deepprop", seed:
     ----------
     image : array_like, (H, W, 3) or (H, W, 4)
         RGB or RGBA; alpha passes through untouched.
+    method : {"deepprop", "ip", "levin"}
     keep : sequence of int
         Labels whose regions keep their original colour (a "keep" stroke).
-    method : {"deepprop", "ip", "levin"}
 
     Returns
     -------
-    ndarray of float32, the input's shape
+    ndarray of float32
+        The input's shape and channels.
 
     Raises
     ------
