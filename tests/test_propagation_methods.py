@@ -6,6 +6,7 @@ import pytest
 from patina import InputError, Scribbles
 from patina.errors import Cancelled
 from patina.image import rgb_to_lab
+from patina.propagation.estimate import superpixel_centres
 
 FAST = {"max_steps": 150}
 
@@ -209,3 +210,17 @@ def test_tone_applies_exposure_per_region(two_squares):
     halved = patina.tone(base, strokes, [0.0, 0.0, 0.0], method="levin", curves=curves)
     assert halved[24, 52, 0] == pytest.approx(base[24, 52, 0] / 2, abs=0.01)
     assert halved[24, 12, 0] == pytest.approx(base[24, 12, 0], abs=0.01)
+
+
+def test_full_resolution_estimation_agrees_with_superpixels(two_squares):
+    image, strokes = two_squares
+    full = patina.Propagator(image, superpixel_fraction=None, refine=False, **FAST).fit(strokes)
+    per_superpixel = patina.Propagator(image, refine=False, **FAST).fit(strokes)
+    z_full, z_super = full.estimate(), per_superpixel.estimate()
+    assert z_full.shape == z_super.shape == (48, 64, 3)
+    # Same seed, same network: superpixel maps are the full maps sampled at the centres.
+    centres = superpixel_centres(per_superpixel.segments)
+    np.testing.assert_allclose(z_super.reshape(-1, 3)[centres], z_full.reshape(-1, 3)[centres],
+                               atol=1e-5)
+    assert len(np.unique(z_super[:, :, 0][per_superpixel.segments == 0])) == 1
+    assert np.mean(np.argmax(z_full, 2) == np.argmax(z_super, 2)) >= 0.9

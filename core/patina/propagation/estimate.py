@@ -63,7 +63,8 @@ def superpixel_centres(segments: np.ndarray) -> np.ndarray:
     cx = np.bincount(flat, xs) / count
     cy = np.bincount(flat, ys) / count
     dist = (xs - cx[flat]) ** 2 + (ys - cy[flat]) ** 2
-    order = np.lexsort((dist, flat))
+    # Sort by superpixel, then distance (exact: distances are below h^2 + w^2 + 1).
+    order = np.argsort(flat * float(h * h + w * w + 1) + dist, kind="stable")
     first = np.searchsorted(flat[order], np.arange(len(count)))
     return order[first]
 

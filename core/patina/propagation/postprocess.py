@@ -55,13 +55,13 @@ def levin_affinity(image: np.ndarray) -> sp.csr_matrix:
         phi_ij = (w_ij + w_ji) / 2, zero diagonal, N = H W in raster order.
     """
     h, w, _ = image.shape
-    img = image.astype(np.float64)
-    valid = np.ones((h, w), dtype=np.float64)
+    img = image.astype(np.float32)
+    valid = np.ones((h, w), dtype=np.float32)
     # Window statistics including the centre, over the valid (in-image) pixels.
     count = valid.copy()
     total = img.copy()
     total_sq = img**2
-    dist = np.empty((h, w, 8))
+    dist = np.empty((h, w, 8), dtype=np.float32)
     inside = np.empty((h, w, 8), dtype=bool)
     for n, (dy, dx) in enumerate(_OFFSETS):
         neighbour = _shift(img, dy, dx)
@@ -73,7 +73,7 @@ def levin_affinity(image: np.ndarray) -> sp.csr_matrix:
     variance = np.sum(total_sq / count[:, :, None] - (total / count[:, :, None]) ** 2, axis=2)
     nearest = np.min(np.where(inside, dist, np.inf), axis=2)
     sigma = np.maximum(0.6 * np.maximum(variance, 0.0), -nearest / np.log(0.01))
-    sigma = np.maximum(sigma, 2e-6)
+    sigma = np.maximum(sigma, np.float32(2e-6))
     weight = np.where(inside, np.exp(-dist / sigma[:, :, None]), 0.0)
     weight /= weight.sum(axis=2, keepdims=True)
     index = {o: n for n, o in enumerate(_OFFSETS)}
@@ -84,7 +84,7 @@ def levin_affinity(image: np.ndarray) -> sp.csr_matrix:
         pair = 0.5 * (weight[:, :, index[(dy, dx)]] + back)
         pair[~inside[:, :, index[(dy, dx)]]] = 0.0
         step = dy * w + dx
-        diagonals.append(pair.ravel()[: h * w - step])
+        diagonals.append(pair.ravel()[: h * w - step].astype(np.float64))
         offsets.append(step)
     upper = sp.diags(diagonals, offsets, shape=(h * w, h * w), format="csr")
     return (upper + upper.T).tocsr()
