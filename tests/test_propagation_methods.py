@@ -224,3 +224,15 @@ def test_full_resolution_estimation_agrees_with_superpixels(two_squares):
                                atol=1e-5)
     assert len(np.unique(z_super[:, :, 0][per_superpixel.segments == 0])) == 1
     assert np.mean(np.argmax(z_full, 2) == np.argmax(z_super, 2)) >= 0.9
+
+
+def test_update_through_a_single_label_and_back(two_squares):
+    image, strokes = two_squares
+    prop = patina.Propagator(image, refine=False, **FAST).fit(strokes)
+    only_background = np.where(strokes.labels == 2, 0, -1).astype(np.int32)
+    prop.update(Scribbles(only_background, strokes.colors[2:]))
+    assert np.all(prop.predict().labels == 0)
+    prop.update(strokes)
+    assert prop.net.n_labels == 3 and len(prop.epochs) == 1
+    result = prop.predict()
+    assert result.labels[24, 12] == 0 and result.labels[24, 52] == 1 and result.labels[40, 30] == 2

@@ -145,6 +145,7 @@ class Propagator:
         self.learning = _check_learning(dataclasses.replace(base, **learning_options))
         self.scribbles: Scribbles | None = None
         self.net: DeepPropNet | None = None
+        self._net_colors = np.zeros((0, 3), np.float32)
         self.model: InstantPropagation | None = None
         self.epochs: list[int] = []
         self._features: FeatureImage | None = None
@@ -210,7 +211,8 @@ class Propagator:
         if self.scribbles is None:
             return self.fit(scribbles, progress)
         scribbles = as_scribbles(scribbles, self.shape)
-        old = self.scribbles.colors
+        # The rows of the label estimator belong to the colours it was last trained on.
+        old = self._net_colors if self.net is not None else np.zeros((0, 3), np.float32)
         keep = []
         for color in scribbles.colors:
             match = np.flatnonzero(np.max(np.abs(old - color), axis=1) <= 1.5 / 255)
@@ -240,6 +242,7 @@ class Propagator:
             self.net = DeepPropNet(self.image.shape[2], k, self._torch).to(self.device)
         self.epochs = learn(self.net, self.features, index, targets, self.learning, self._torch,
                             warm=warm, progress=progress)
+        self._net_colors = scribbles.colors.copy()
 
     def estimate(self, progress: Progress = None) -> np.ndarray:
         """Z: the estimated probability maps before post-processing, (H, W, K) float32."""
