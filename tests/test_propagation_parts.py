@@ -138,3 +138,20 @@ def test_instant_propagation_reproduces_strokes():
     np.testing.assert_allclose(probs.sum(1), 1.0)
     assert np.all(np.argmax(probs, 1).reshape(20, 20)[:, :10] == 0)
     assert np.all(np.argmax(probs, 1).reshape(20, 20)[:, 10:] == 1)
+
+
+def test_levin_interpolation_keeps_known_values_and_solvers_agree():
+    rng = np.random.default_rng(2)
+    image = rng.random((12, 14, 1)).astype(np.float32)
+    smoother = Smoother(image)
+    known = np.zeros((12, 14), bool)
+    known[2, 3], known[9, 10], known[5, 12] = True, True, True
+    values = np.zeros((12, 14, 2))
+    values[known] = [[0.1, 0.9], [0.8, 0.2], [0.5, 0.5]]
+    direct = smoother.interpolate(values, known)
+    iterative = smoother.interpolate(values, known, direct_limit=0, rtol=1e-10)
+    np.testing.assert_allclose(direct[known], values[known], atol=1e-6)
+    np.testing.assert_allclose(direct, iterative, atol=1e-4)
+    assert direct.min() >= 0.1 - 1e-6 and direct.max() <= 0.9 + 1e-6  # maximum principle
+    np.testing.assert_allclose(smoother.interpolate(np.full((12, 14), 0.4), known), 0.4,
+                               atol=1e-6)

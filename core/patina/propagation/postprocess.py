@@ -16,7 +16,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import cg
+from scipy.sparse.linalg import cg, factorized
 
 from ..progress import Progress, report
 
@@ -158,12 +158,13 @@ class Smoother:
         return out.reshape(np.shape(values)).astype(np.float32)
 
     def interpolate(self, values: np.ndarray, known: np.ndarray, *, rtol: float = 1e-6,
-                    progress: Progress = None) -> np.ndarray:
+                    direct_limit: int = 1_000_000, progress: Progress = None) -> np.ndarray:
         """Levin et al.'s (2004) colorization: values fixed where ``known``, L u = 0 elsewhere.
 
         This is Eq. 6.15 with its data term on the known pixels only, in the limit
-        of an infinite weight: the reduced system L_uu u_u = -L_uk z_k is solved per
-        channel by conjugate gradients.
+        of an infinite weight: the reduced system L_uu u_u = -L_uk z_k, factorised
+        once by SuperLU for all channels (as Levin et al. solve it directly), or
+        solved by conjugate gradients above ``direct_limit`` unknowns.
 
         Parameters
         ----------
@@ -182,11 +183,15 @@ class Smoother:
             np.full(int(unknown.sum()), self.RIDGE))).tocsr()
         coupling = self.laplacian[unknown][:, known]
         precondition = sp.diags(1.0 / system.diagonal())
+        direct = factorized(system.tocsc()) if system.shape[0] <= direct_limit else None
         out = z.copy()
         for c in range(z.shape[1]):
             rhs = -(coupling @ z[known, c])
-            start = np.full(int(unknown.sum()), z[known, c].mean())
-            out[unknown, c], _ = cg(system, rhs, x0=start, rtol=rtol, M=precondition,
-                                    maxiter=20000)
+            if direct is not None:
+                out[unknown, c] = direct(rhs)
+            else:
+                start = np.full(int(unknown.sum()), z[known, c].mean())
+                out[unknown, c], _ = cg(system, rhs, x0=start, rtol=rtol, M=precondition,
+                                        maxiter=20000)
             report(progress, (c + 1) / z.shape[1], "interpolating")
         return out.reshape(np.shape(values)).astype(np.float32)
