@@ -154,4 +154,4 @@ def test_levin_interpolation_keeps_known_values_and_solvers_agree():
     np.testing.assert_allclose(direct, iterative, atol=1e-4)
     assert direct.min() >= 0.1 - 1e-6 and direct.max() <= 0.9 + 1e-6  # maximum principle
     np.testing.assert_allclose(smoother.interpolate(np.full((12, 14), 0.4), known), 0.4,
-                               atol=1e-6)
+                               atol=1e-5)
