@@ -20,7 +20,8 @@ __all__ = ["estimate", "network_estimator", "superpixel_centres", "superpixels"]
 Estimator = Callable[[np.ndarray], np.ndarray]
 
 
-def superpixels(image: np.ndarray, fraction: float = 0.015, iterations: int = 10) -> np.ndarray:
+def superpixels(image: np.ndarray, fraction: float = 0.015, iterations: int = 10,
+                max_count: int = 20_000) -> np.ndarray:
     """SLIC superpixels (Achanta et al.; OpenCV-contrib's implementation).
 
     Parameters
@@ -33,6 +34,9 @@ def superpixels(image: np.ndarray, fraction: float = 0.015, iterations: int = 10
         as per-pixel estimation, Fig. 6.9).
     iterations : int
         SLIC iterations.
+    max_count : int
+        Budget cap on the number of superpixels (20,000 is 0.9 % of 1800 x 1200):
+        evaluating the network at the centres dominates on large images.
 
     Returns
     -------
@@ -44,7 +48,8 @@ def superpixels(image: np.ndarray, fraction: float = 0.015, iterations: int = 10
         space = cv2.cvtColor(blurred, cv2.COLOR_RGB2Lab)
     else:
         space = np.ascontiguousarray(blurred.reshape(image.shape[:2]) * 100.0)
-    size = max(2, round(1.0 / np.sqrt(fraction)))
+    count = min(fraction * image.shape[0] * image.shape[1], max_count)
+    size = max(2, round(np.sqrt(image.shape[0] * image.shape[1] / count)))
     slic = cv2.ximgproc.createSuperpixelSLIC(space, cv2.ximgproc.SLIC, size, 10.0)
     slic.iterate(iterations)
     slic.enforceLabelConnectivity(max(1, size * size // 4))
