@@ -8,7 +8,7 @@ from patina.errors import Cancelled
 from patina.image import rgb_to_lab
 from patina.propagation.estimate import superpixel_centres
 
-FAST = {"max_steps": 150}
+FAST = {}
 
 
 def _f1(pred, truth):

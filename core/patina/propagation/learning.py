@@ -60,13 +60,13 @@ class LearningOptions:
 
     fraction: float = 0.1
     min_per_label: int = 100
-    max_samples: int = 512
+    max_samples: int = 384
     batch_size: int = 10
     learning_rate: float = 1e-3
     epsilon: float = 0.01
     gamma: float = 0.01
     max_epochs: int = 50
-    max_steps: int = 150
+    max_steps: int = 100
     schedule: str = "two-stage"
 
 
