@@ -8,8 +8,6 @@ from patina.errors import Cancelled
 from patina.image import rgb_to_lab
 from patina.propagation.estimate import superpixel_centres
 
-FAST = {}
-
 
 def _f1(pred, truth):
     tp = np.sum(pred & truth)
@@ -34,7 +32,7 @@ def texture_scene():
 
 def test_texture_separates_regions_of_one_colour(texture_scene):
     image, strokes, truth = texture_scene
-    seg = patina.segment(image, strokes, refine=False, **FAST)
+    seg = patina.segment(image, strokes, refine=False)
     assert _f1(seg.labels == 0, truth) >= 0.9
     # Colour-only propagation (IP without the spatial term) cannot tell the stripes apart.
     colour_only = patina.segment(image, strokes, method="ip", sigma_s=0.0, refine=False)
@@ -57,7 +55,7 @@ def two_squares():
 
 def test_spatial_features_separate_objects_of_one_colour(two_squares):
     image, strokes = two_squares
-    seg = patina.segment(image, strokes, refine=False, **FAST)
+    seg = patina.segment(image, strokes, refine=False)
     assert np.mean(seg.labels[18:30, 6:18] == 0) >= 0.9
     assert np.mean(seg.labels[18:30, 46:58] == 1) >= 0.9
     assert np.mean(seg.labels[34:48] == 2) >= 0.9
@@ -69,7 +67,7 @@ def test_spatial_features_separate_objects_of_one_colour(two_squares):
 
 def test_refined_segmentation_keeps_strokes_and_regions(two_squares):
     image, strokes = two_squares
-    seg = patina.segment(image, strokes, **FAST)
+    seg = patina.segment(image, strokes)
     on = strokes.labels >= 0
     assert np.mean(seg.labels[on] == strokes.labels[on]) >= 0.99
     assert np.mean(seg.labels[18:30, 6:18] == 0) >= 0.9
@@ -78,8 +76,8 @@ def test_refined_segmentation_keeps_strokes_and_regions(two_squares):
 def test_same_seed_same_result_and_grey_input(two_squares):
     image, strokes = two_squares
     grey = image[:, :, 0]
-    first = patina.segment(grey, strokes, seed=3, **FAST)
-    second = patina.segment(grey, strokes, seed=3, **FAST)
+    first = patina.segment(grey, strokes, seed=3)
+    second = patina.segment(grey, strokes, seed=3)
     np.testing.assert_array_equal(first.probabilities, second.probabilities)
     assert np.mean(first.labels[18:30, 6:18] == 0) >= 0.9
 
@@ -90,11 +88,11 @@ def test_update_adds_and_removes_labels_like_a_fresh_fit(two_squares):
     two = np.where(three == 1, -1, three)  # the right square's stroke not drawn yet
     colors = strokes.colors
     two = np.where(two == 2, 1, two)
-    prop = patina.Propagator(image, refine=False, **FAST).fit(Scribbles(two, colors[[0, 2]]))
+    prop = patina.Propagator(image, refine=False).fit(Scribbles(two, colors[[0, 2]]))
     assert prop.predict().n_labels == 2
     prop.update(strokes)
     updated = prop.predict()
-    fresh = patina.Propagator(image, refine=False, **FAST).fit(strokes).predict()
+    fresh = patina.Propagator(image, refine=False).fit(strokes).predict()
     assert prop.net.n_labels == 3 and len(prop.epochs) == 1  # warm start: one stage
     assert np.mean(updated.labels == fresh.labels) >= 0.95
     np.testing.assert_allclose(updated.colors, fresh.colors)
@@ -145,7 +143,7 @@ def test_rgba_stroke_layer_is_accepted(two_squares):
     on = strokes.labels >= 0
     layer[on, :3] = strokes.colors[strokes.labels[on]]
     layer[on, 3] = 1.0
-    seg = patina.segment(image, layer, refine=False, **FAST)
+    seg = patina.segment(image, layer, refine=False)
     assert seg.n_labels == 3
     # Labels are numbered by first appearance in the layer: the background comes first.
     np.testing.assert_allclose(seg.colors, strokes.colors[[2, 0, 1]], atol=1 / 255)
@@ -160,7 +158,7 @@ def test_cancel_propagates(two_squares):
             raise Cancelled
 
     with pytest.raises(Cancelled):
-        patina.segment(image, strokes, progress=cancel, **FAST)
+        patina.segment(image, strokes, progress=cancel)
 
 
 def test_colorize_keeps_lightness_and_follows_strokes(two_squares):
@@ -171,7 +169,7 @@ def test_colorize_keeps_lightness_and_follows_strokes(two_squares):
     labels[4:6, 5:60] = 1
     strokes = Scribbles.from_labels(labels, np.array([[0.7, 0.45, 0.45], [0.45, 0.5, 0.7]]))
     for method in ("deepprop", "levin"):
-        out = patina.colorize(grey, strokes, method=method, **({} if method == "levin" else FAST))
+        out = patina.colorize(grey, strokes, method=method)
         assert out.shape == (48, 64, 3) and out.dtype == np.float32
         lab = rgb_to_lab(out)
         grey_l = rgb_to_lab(np.repeat(grey[:, :, None], 3, axis=2))[:, :, 0]
@@ -184,7 +182,7 @@ def test_recolor_keeps_alpha_and_kept_label(two_squares):
     image, strokes = two_squares
     rgba = np.concatenate([image * 0.5 + 0.25, np.full((48, 64, 1), 0.7, np.float32)], axis=2)
     rgba[18:30, 6:18, :3] = [0.8, 0.7, 0.2]
-    out = patina.recolor(rgba, strokes, keep=[2], **FAST)
+    out = patina.recolor(rgba, strokes, keep=[2])
     assert out.shape == rgba.shape
     np.testing.assert_array_equal(out[:, :, 3], rgba[:, :, 3])
     # The kept background keeps its (grey) colour; the left square turns the stroke colour.
@@ -214,8 +212,8 @@ def test_tone_applies_exposure_per_region(two_squares):
 
 def test_full_resolution_estimation_agrees_with_superpixels(two_squares):
     image, strokes = two_squares
-    full = patina.Propagator(image, superpixel_fraction=None, refine=False, **FAST).fit(strokes)
-    per_superpixel = patina.Propagator(image, refine=False, **FAST).fit(strokes)
+    full = patina.Propagator(image, superpixel_fraction=None, refine=False).fit(strokes)
+    per_superpixel = patina.Propagator(image, refine=False).fit(strokes)
     z_full, z_super = full.estimate(), per_superpixel.estimate()
     assert z_full.shape == z_super.shape == (48, 64, 3)
     # Same seed, same network: superpixel maps are the full maps sampled at the centres.
@@ -228,7 +226,7 @@ def test_full_resolution_estimation_agrees_with_superpixels(two_squares):
 
 def test_update_through_a_single_label_and_back(two_squares):
     image, strokes = two_squares
-    prop = patina.Propagator(image, refine=False, **FAST).fit(strokes)
+    prop = patina.Propagator(image, refine=False).fit(strokes)
     only_background = np.where(strokes.labels == 2, 0, -1).astype(np.int32)
     prop.update(Scribbles(only_background, strokes.colors[2:]))
     assert np.all(prop.predict().labels == 0)
