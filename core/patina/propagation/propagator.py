@@ -227,14 +227,15 @@ class Propagator:
         if k == 1:  # one label: nothing to learn, every pixel takes it
             report(progress, 1.0, "one label")
             return
+        if self.method == "ip":  # IP fits to all stroke pixels (centres drawn from them)
+            index = np.flatnonzero(scribbles.labels.ravel() >= 0)
+            self.model = InstantPropagation(self.image, self.sigma_c, self.sigma_s).fit(
+                index, scribbles.labels.ravel()[index], k, self._rng)
+            report(progress, 1.0, "fitted")
+            return
         index, targets = subsample(scribbles.labels, self.learning.fraction,
                                    self.learning.min_per_label, self.learning.max_samples,
                                    self._rng)
-        if self.method == "ip":
-            self.model = InstantPropagation(self.image, self.sigma_c, self.sigma_s).fit(
-                index, targets, k, self._rng)
-            report(progress, 1.0, "fitted")
-            return
         warm = self.net is not None and any(row is not None for row in keep)
         if warm:
             self.net.resize_labels(keep, self._torch)
