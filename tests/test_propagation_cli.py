@@ -33,6 +33,10 @@ def test_segment_writes_labels_and_masks(files):
     masks = [load(files / "masks" / f"mask_{k}.png")[:, :, 0] for k in range(2)]
     np.testing.assert_allclose(masks[0] + masks[1], 1.0, atol=2 / 255)
     assert masks[0][20, 2] > 0.9 and masks[1][20, 44] > 0.9
+    marked_out = files / "labels_marked.png"
+    assert main(["segment", str(files / "image.png"), "--marked", str(files / "marked.png"),
+                 "--out", str(marked_out), "--no-refine", "--quiet"]) == 0
+    np.testing.assert_allclose(load(marked_out)[20, 44], [0, 0, 1], atol=1 / 255)
 
 
 def test_colorize_recolor_and_tone_from_the_command_line(files):

@@ -31,9 +31,14 @@ def _int_list(text: str) -> list[int]:
 
 
 def _strokes(args: argparse.Namespace, image: np.ndarray):
-    if getattr(args, "marked", None):
+    if args.marked:
         return read_scribbles(marked=args.marked, like=image)
     return read_scribbles(strokes=args.scribbles, like=image)
+
+
+def _inputs(args: argparse.Namespace) -> list[str]:
+    """The input files given: the image and the strokes (never to be overwritten)."""
+    return [p for p in (args.image, args.scribbles, args.marked) if p]
 
 
 def _options(args: argparse.Namespace) -> dict:
@@ -48,19 +53,20 @@ def _options(args: argparse.Namespace) -> dict:
 def run_segment(args: argparse.Namespace) -> int:
     from ..propagation import segment
 
-    check_outputs([args.out], [args.image, args.scribbles])
+    inputs = _inputs(args)
+    check_outputs([args.out], inputs)
     image = load(args.image)
     strokes = _strokes(args, image)
     masks = []
     if args.masks_dir:
         masks = [Path(args.masks_dir) / f"mask_{k}.png" for k in range(strokes.n_labels)]
         Path(args.masks_dir).mkdir(parents=True, exist_ok=True)
-        check_outputs([args.out, *masks], [args.image, args.scribbles])
+        check_outputs([args.out, *masks], inputs)
     with progress_bar(args, "segment") as progress:
         result = segment(image, strokes, progress=progress, **_options(args))
-    save(args.out, result.label_image(), inputs=[args.image, args.scribbles])
+    save(args.out, result.label_image(), inputs=inputs)
     for k, path in enumerate(masks):
-        save(path, result.mask(k), inputs=[args.image, args.scribbles])
+        save(path, result.mask(k), inputs=inputs)
     print(f"wrote {args.out}" + (f" and {len(masks)} masks in {args.masks_dir}" if masks else ""))
     return 0
 
@@ -69,7 +75,7 @@ def _run_image(args: argparse.Namespace, name: str, **extra) -> int:
     """colorize or recolor: one image in, one image out."""
     from .. import propagation
 
-    inputs = [p for p in (args.image, args.scribbles, args.marked) if p]
+    inputs = _inputs(args)
     check_outputs([args.out], inputs)
     image = load(args.image)
     strokes = _strokes(args, image)
@@ -92,7 +98,7 @@ def run_recolor(args: argparse.Namespace) -> int:
 def run_tone(args: argparse.Namespace) -> int:
     from ..propagation import tone
 
-    inputs = [p for p in (args.image, args.scribbles, getattr(args, "marked", None)) if p]
+    inputs = _inputs(args)
     check_outputs([args.out], inputs)
     image = load(args.image)
     strokes = _strokes(args, image)
@@ -106,13 +112,12 @@ def run_tone(args: argparse.Namespace) -> int:
     return 0
 
 
-def _common(parser: argparse.ArgumentParser, methods: tuple[str, ...], marked: bool) -> None:
+def _common(parser: argparse.ArgumentParser, methods: tuple[str, ...]) -> None:
     parser.add_argument("image", help="input image")
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--scribbles", help="RGBA stroke layer (colour strokes on transparency)")
-    if marked:
-        group.add_argument("--marked", help="the image with colour strokes painted over it "
-                           "(Levin et al. style)")
+    group.add_argument("--marked", help="the image with colour strokes painted over it "
+                       "(Levin et al. style)")
     parser.add_argument("--out", required=True, help="output image")
     parser.add_argument("--method", choices=methods, default="deepprop",
                         help="propagation method (default: deepprop)")
@@ -126,7 +131,7 @@ def register(sub) -> None:
     parser = sub.add_parser("segment", help="region masks from colour strokes (DeepProp)",
                             description="Segment an image from colour strokes: LABELS.png "
                             "paints each pixel with its label's stroke colour.")
-    _common(parser, ("deepprop", "ip"), marked=False)
+    _common(parser, ("deepprop", "ip"))
     parser.add_argument("--masks-dir", help="write an 8-bit soft mask per label here")
     parser.add_argument("--no-refine", action="store_true",
                         help="skip the GrabCut refinement (the thesis's pipeline only)")
@@ -134,13 +139,13 @@ def register(sub) -> None:
 
     parser = sub.add_parser("colorize", help="colorize a grey image from colour strokes",
                             description="Colorize a grey image from colour strokes.")
-    _common(parser, ("deepprop", "ip", "levin"), marked=True)
+    _common(parser, ("deepprop", "ip", "levin"))
     parser.set_defaults(func=run_colorize)
 
     parser = sub.add_parser("recolor", help="recolour regions of a colour image from strokes",
                             description="Recolour a colour image from colour strokes, "
                             "keeping its lightness.")
-    _common(parser, ("deepprop", "ip", "levin"), marked=True)
+    _common(parser, ("deepprop", "ip", "levin"))
     parser.add_argument("--keep", type=_int_list, default=[],
                         help="labels (0-based, in order of first appearance) whose regions "
                         "keep their colour, e.g. 0,2")
@@ -149,7 +154,7 @@ def register(sub) -> None:
     parser = sub.add_parser("tone", help="per-region exposure from strokes",
                             description="Adjust exposure per region: one EV value per stroke "
                             "colour, propagated from the strokes.")
-    _common(parser, ("deepprop", "ip", "levin"), marked=False)
+    _common(parser, ("deepprop", "ip", "levin"))
     parser.add_argument("--exposure", type=_ev_list, required=True,
                         help="EV per stroke label, comma-separated, e.g. 1,-0.5")
     parser.set_defaults(func=run_tone)
