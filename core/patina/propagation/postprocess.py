@@ -16,7 +16,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import cg
+from scipy.sparse.linalg import cg, factorized
 
 from ..progress import Progress, report
 
@@ -55,13 +55,13 @@ def levin_affinity(image: np.ndarray) -> sp.csr_matrix:
         phi_ij = (w_ij + w_ji) / 2, zero diagonal, N = H W in raster order.
     """
     h, w, _ = image.shape
-    img = image.astype(np.float64)
-    valid = np.ones((h, w), dtype=np.float64)
+    img = image.astype(np.float32)
+    valid = np.ones((h, w), dtype=np.float32)
     # Window statistics including the centre, over the valid (in-image) pixels.
     count = valid.copy()
     total = img.copy()
     total_sq = img**2
-    dist = np.empty((h, w, 8))
+    dist = np.empty((h, w, 8), dtype=np.float32)
     inside = np.empty((h, w, 8), dtype=bool)
     for n, (dy, dx) in enumerate(_OFFSETS):
         neighbour = _shift(img, dy, dx)
@@ -73,7 +73,7 @@ def levin_affinity(image: np.ndarray) -> sp.csr_matrix:
     variance = np.sum(total_sq / count[:, :, None] - (total / count[:, :, None]) ** 2, axis=2)
     nearest = np.min(np.where(inside, dist, np.inf), axis=2)
     sigma = np.maximum(0.6 * np.maximum(variance, 0.0), -nearest / np.log(0.01))
-    sigma = np.maximum(sigma, 2e-6)
+    sigma = np.maximum(sigma, np.float32(2e-6))
     weight = np.where(inside, np.exp(-dist / sigma[:, :, None]), 0.0)
     weight /= weight.sum(axis=2, keepdims=True)
     index = {o: n for n, o in enumerate(_OFFSETS)}
@@ -84,27 +84,29 @@ def levin_affinity(image: np.ndarray) -> sp.csr_matrix:
         pair = 0.5 * (weight[:, :, index[(dy, dx)]] + back)
         pair[~inside[:, :, index[(dy, dx)]]] = 0.0
         step = dy * w + dx
-        diagonals.append(pair.ravel()[: h * w - step])
+        diagonals.append(pair.ravel()[: h * w - step].astype(np.float64))
         offsets.append(step)
     upper = sp.diags(diagonals, offsets, shape=(h * w, h * w), format="csr")
     return (upper + upper.T).tocsr()
 
 
-def edge_beta(image: np.ndarray) -> np.ndarray:
+def edge_beta(image: np.ndarray, floor: float = 0.1) -> np.ndarray:
     """beta of Eq. 6.16: the morphological erosion of the non-edge pixels, (H, W) float64.
 
     Edges e_i are Canny edges (OpenCV, hysteresis thresholds 30 and 90 on the
     8-bit luminance after a 3 x 3 Gaussian blur); the erosion uses a 3 x 3
-    square, so beta is 0 on edges and their 8 neighbours and 1 elsewhere. The
-    thesis names neither detector nor structuring element.
+    square. The thesis names neither detector nor structuring element.
+    beta is 1 off the eroded edges and ``floor`` (not the thesis's 0) on them:
+    in fine texture every pixel is near an edge, and with beta = 0 there Eq.
+    6.15 would wash a whole textured region out to its surroundings' values.
     """
     color = image if image.shape[2] == 1 else image[:, :, :3]
     luma = color[:, :, 0] if color.shape[2] == 1 else color @ np.array(
         [0.2126, 0.7152, 0.0722], dtype=np.float32)
     grey = np.round(cv2.GaussianBlur(luma.astype(np.float32), (3, 3), 0) * 255).astype(np.uint8)
     non_edge = (cv2.Canny(grey, 30, 90, L2gradient=True) == 0).astype(np.uint8)
-    return cv2.erode(non_edge, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE
-                     ).astype(np.float64)
+    eroded = cv2.erode(non_edge, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    return np.where(eroded > 0, 1.0, floor)
 
 
 class Smoother:
@@ -129,7 +131,7 @@ class Smoother:
         self.laplacian = (sp.diags(degree) - phi).tocsr()  # L = D - Phi
         self.beta = edge_beta(image).ravel()
 
-    def solve(self, values: np.ndarray, beta: np.ndarray | None = None, *, rtol: float = 1e-6,
+    def solve(self, values: np.ndarray, beta: np.ndarray | None = None, *, rtol: float = 1e-4,
               progress: Progress = None) -> np.ndarray:
         """U from Z: solve (B + 2 lambda L) u = B z per channel (Eq. 6.15).
 
@@ -153,4 +155,43 @@ class Smoother:
             out[:, c], _ = cg(system, b * z[:, c], x0=z[:, c], rtol=rtol, M=precondition,
                               maxiter=2000)
             report(progress, (c + 1) / z.shape[1], "post-processing")
+        return out.reshape(np.shape(values)).astype(np.float32)
+
+    def interpolate(self, values: np.ndarray, known: np.ndarray, *, rtol: float = 1e-6,
+                    direct_limit: int = 1_000_000, progress: Progress = None) -> np.ndarray:
+        """Levin et al.'s (2004) colorization: values fixed where ``known``, L u = 0 elsewhere.
+
+        This is Eq. 6.15 with its data term on the known pixels only, in the limit
+        of an infinite weight: the reduced system L_uu u_u = -L_uk z_k, factorised
+        once by SuperLU for all channels (as Levin et al. solve it directly), or
+        solved by conjugate gradients above ``direct_limit`` unknowns.
+
+        Parameters
+        ----------
+        values : (H, W) or (H, W, C) ndarray
+            The values to keep at the known pixels (others are ignored).
+        known : (H, W) ndarray of bool
+
+        Returns
+        -------
+        ndarray of float32, the shape of ``values``
+        """
+        known = np.asarray(known, dtype=bool).ravel()
+        z = np.asarray(values, dtype=np.float64).reshape(known.size, -1)
+        unknown = ~known
+        system = (self.laplacian[unknown][:, unknown] + sp.diags(
+            np.full(int(unknown.sum()), self.RIDGE))).tocsr()
+        coupling = self.laplacian[unknown][:, known]
+        precondition = sp.diags(1.0 / system.diagonal())
+        direct = factorized(system.tocsc()) if system.shape[0] <= direct_limit else None
+        out = z.copy()
+        for c in range(z.shape[1]):
+            rhs = -(coupling @ z[known, c])
+            if direct is not None:
+                out[unknown, c] = direct(rhs)
+            else:
+                start = np.full(int(unknown.sum()), z[known, c].mean())
+                out[unknown, c], _ = cg(system, rhs, x0=start, rtol=rtol, M=precondition,
+                                        maxiter=20000)
+            report(progress, (c + 1) / z.shape[1], "interpolating")
         return out.reshape(np.shape(values)).astype(np.float32)

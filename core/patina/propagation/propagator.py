@@ -145,6 +145,7 @@ class Propagator:
         self.learning = _check_learning(dataclasses.replace(base, **learning_options))
         self.scribbles: Scribbles | None = None
         self.net: DeepPropNet | None = None
+        self._net_colors = np.zeros((0, 3), np.float32)
         self.model: InstantPropagation | None = None
         self.epochs: list[int] = []
         self._features: FeatureImage | None = None
@@ -210,7 +211,8 @@ class Propagator:
         if self.scribbles is None:
             return self.fit(scribbles, progress)
         scribbles = as_scribbles(scribbles, self.shape)
-        old = self.scribbles.colors
+        # The rows of the label estimator belong to the colours it was last trained on.
+        old = self._net_colors if self.net is not None else np.zeros((0, 3), np.float32)
         keep = []
         for color in scribbles.colors:
             match = np.flatnonzero(np.max(np.abs(old - color), axis=1) <= 1.5 / 255)
@@ -225,13 +227,15 @@ class Propagator:
         if k == 1:  # one label: nothing to learn, every pixel takes it
             report(progress, 1.0, "one label")
             return
-        index, targets = subsample(scribbles.labels, self.learning.fraction,
-                                   self.learning.min_per_label, self._rng)
-        if self.method == "ip":
+        if self.method == "ip":  # IP fits to all stroke pixels (centres drawn from them)
+            index = np.flatnonzero(scribbles.labels.ravel() >= 0)
             self.model = InstantPropagation(self.image, self.sigma_c, self.sigma_s).fit(
-                index, targets, k, self._rng)
+                index, scribbles.labels.ravel()[index], k, self._rng)
             report(progress, 1.0, "fitted")
             return
+        index, targets = subsample(scribbles.labels, self.learning.fraction,
+                                   self.learning.min_per_label, self.learning.max_samples,
+                                   self._rng)
         warm = self.net is not None and any(row is not None for row in keep)
         if warm:
             self.net.resize_labels(keep, self._torch)
@@ -239,6 +243,7 @@ class Propagator:
             self.net = DeepPropNet(self.image.shape[2], k, self._torch).to(self.device)
         self.epochs = learn(self.net, self.features, index, targets, self.learning, self._torch,
                             warm=warm, progress=progress)
+        self._net_colors = scribbles.colors.copy()
 
     def estimate(self, progress: Progress = None) -> np.ndarray:
         """Z: the estimated probability maps before post-processing, (H, W, K) float32."""
@@ -262,14 +267,13 @@ class Propagator:
         """
         check_progress(progress)
         z = self.estimate(subrange(progress, 0.0, 0.4))
-        if self.postprocess and z.shape[2] > 1:
-            z = self._smooth(z, subrange(progress, 0.4, 0.6))
         if self.refine and z.shape[2] > 1:
+            # GrabCut starts from the estimated maps; Eq. 6.15 then smooths its labels.
             labels = grabcut_refine(self.image, z, self.scribbles.labels,
-                                    progress=subrange(progress, 0.6, 0.9))
+                                    progress=subrange(progress, 0.4, 0.8))
             z = np.eye(z.shape[2], dtype=np.float32)[labels]
-            if self.postprocess:
-                z = self._smooth(z, subrange(progress, 0.9, 1.0))
+        if self.postprocess and z.shape[2] > 1:
+            z = self._smooth(z, subrange(progress, 0.8, 1.0))
         report(progress, 1.0, "done")
         return Segmentation(z.astype(np.float32), np.argmax(z, axis=2).astype(np.int32),
                             self.scribbles.colors.copy())
@@ -287,10 +291,12 @@ class Propagator:
 def _check_learning(options: LearningOptions) -> LearningOptions:
     check_number(options.fraction, "fraction", 0, 1, low_open=True)
     check_number(options.min_per_label, "min_per_label", 1, integer=True)
+    check_number(options.max_samples, "max_samples", 2, integer=True)
     check_number(options.batch_size, "batch_size", 1, integer=True)
     check_number(options.learning_rate, "learning_rate", 0, low_open=True)
     check_number(options.epsilon, "epsilon", 0)
     check_number(options.gamma, "gamma", 0)
     check_number(options.max_epochs, "max_epochs", 1, integer=True)
+    check_number(options.max_steps, "max_steps", 1, integer=True)
     check_choice(options.schedule, "schedule", ("two-stage", "joint"))
     return options
