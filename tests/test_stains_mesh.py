@@ -72,8 +72,16 @@ def test_to_grid_inverts_the_patch():
     assert inside.all()
     hu, wu = grid.shape
     np.testing.assert_allclose(cells / [wu - 1, hu - 1], uv, atol=1e-6)
-    _, outside = grid.to_grid(np.array([[5.0, 5.0], [395.0, 195.0]]))
+    far = np.array([[5.0, 5.0], [395.0, 195.0], [-400.0, -200.0], [800.0, 400.0], [200.0, 1e4]])
+    _, outside = grid.to_grid(far)
     assert not outside.any()
+    # Points everywhere, the homography's horizon included: no warning, only points on it.
+    sweep = np.stack(np.meshgrid(np.linspace(-2000, 5000, 40), np.linspace(-2000, 2000, 40)),
+                     -1).reshape(-1, 2)
+    cells, on = grid.to_grid(sweep)
+    assert np.isfinite(cells[on]).all()
+    np.testing.assert_allclose(evaluate(ctrl, *(cells[on] / [wu - 1, hu - 1]).T)[0], sweep[on],
+                               atol=0.05)
 
 
 def test_incremental_positions_follow_the_patch():
@@ -98,9 +106,14 @@ def test_no_deposit_outside_the_mesh():
     mesh = [[60.0, 30.0], [340.0, 40.0], [330.0, 120.0], [70.0, 110.0]]
     result = patina.water_stains(FLAT, [np.array([[50.0, 35.0], [350.0, 35.0]])], mesh=mesh,
                                  absorptivity=0.0, roughness=10.0, particle_size=2.0)
-    inside = mesh_grid(control_points(mesh, (200, 400)), 200, 400).domain.astype(bool)
-    assert result.density[inside].max() > 0.3
-    assert result.density[~inside].max() == 0
+    # With 4 corners the patch's edges are straight (collinear boundary control points), so
+    # the mesh covers the quadrilateral: only pixels it overlaps (centre within 1 px) get any.
+    quad = np.array(mesh, np.float32).reshape(-1, 1, 2)
+    ys, xs = np.nonzero(result.density)
+    distance = np.array([cv2.pointPolygonTest(quad, (float(x), float(y)), True)
+                         for x, y in zip(xs, ys, strict=True)])
+    assert distance.min() > -1.0
+    assert result.density.max() > 0.3
     # Particles run to the bottom edge of the mesh and stop there.
     assert result.density[100:110].max() > 0 and result.density[125:].max() == 0
 
@@ -124,3 +137,13 @@ def test_streaks_narrower_and_fainter_where_rho_is_small():
     plain = patina.water_stains(FLAT, [left, right], particle_size=3.0, water_amount=10000)
     pl, pr = plain.density[70, :200], plain.density[70, 200:]
     np.testing.assert_allclose(pr.sum() / pr.max(), pl.sum() / pl.max(), rtol=0.05)
+
+
+def test_only_the_part_of_a_source_on_the_mesh_emits():
+    mesh = [[100.0, 20.0], [300.0, 20.0], [300.0, 180.0], [100.0, 180.0]]
+    line = [np.array([[0.0, 40.0], [399.0, 40.0]])]  # half of it lies on the mesh
+    full = patina.water_stains(FLAT, line, water_amount=2000)
+    half = patina.water_stains(FLAT, line, mesh=mesh, water_amount=2000)
+    assert full.particles == round(2000 * 399 / 400)
+    assert abs(half.particles / full.particles - 0.5) < 0.03
+    assert half.density[:, :99].max() == 0 and half.density[:, 302:].max() == 0

@@ -27,9 +27,10 @@ _OPTIONS = {
 def _point(text: str) -> tuple[float, float]:
     """argparse type: ``X,Y``."""
     try:
-        return tuple(parse_polyline(text + " " + text, "point")[0])
-    except InputError as err:
-        raise argparse.ArgumentTypeError(f"expected X,Y, got {text!r}") from err
+        x, y = (float(v) for v in text.replace(",", " ").split())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y, got {text!r}") from None
+    return x, y
 
 
 def mesh_points(lines: list[np.ndarray]) -> np.ndarray:
@@ -124,16 +125,17 @@ def register(sub) -> None:
 
 
 def demo_scenes() -> list[tuple[str, str, dict]]:
-    """(title, sample, water_stains keywords) of the demo: plain, then under a mesh."""
+    """The demo's (title, sample, water_stains keywords), with the default parameters."""
+    tower = [np.array([[165.0, 560.0], [478.0, 560.0]])]  # under the lighthouse's gallery
     return [
         ("stains: cement blocks", "cement_blocks",
          {"sources": [np.array([[150.0, 215.0], [575.0, 200.0]])],
-          "terminals": [np.array([[100.0, 420.0], [600.0, 420.0]])], "water_amount": 500}),
-        ("stains: lighthouse", "lighthouse",
-         {"sources": [np.array([[150.0, 540.0], [490.0, 540.0]])], "water_amount": 500}),
-        ("stains: lighthouse, mesh", "lighthouse",
-         {"sources": [np.array([[150.0, 540.0], [490.0, 540.0]])], "water_amount": 500,
-          "mesh": [[145.0, 520.0], [495.0, 520.0], [530.0, 959.0], [110.0, 959.0]]}),
+          "terminals": [np.array([[100.0, 420.0], [600.0, 420.0]])]}),
+        ("stains: lighthouse", "lighthouse", {"sources": tower}),
+        # The tower narrows upwards, as a wall seen from below recedes: the mesh follows it.
+        ("stains: lighthouse, perspective mesh", "lighthouse",
+         {"sources": tower, "mesh": [[161.0, 545.0], [483.0, 545.0], [530.0, 959.0],
+                                     [121.0, 959.0]]}),
     ]
 
 

@@ -119,7 +119,9 @@ def water_stains(
         The photograph, float in [0, 1] or 8/16-bit integers. Not modified.
     sources : sequence of (N, 2) array_like
         Source lines, polylines of (x, y) pixel coordinates inside the
-        image; particles start at random points along them (§3.1.1).
+        image (x, y in [-0.5, W - 0.5] x [-0.5, H - 0.5]); particles start at
+        random points along them (§3.1.1). A single (N, 2) ndarray is taken
+        as one line.
     terminals : sequence of (N, 2) array_like, optional
         Terminal lines: a particle is removed when its footprint touches
         one. They may extend beyond the image.
@@ -129,6 +131,9 @@ def water_stains(
         row (top row first, each row left to right). Gravity runs from its
         top row to its bottom row; particles leaving it are removed. None
         (default): the image's own pixel grid, gravity straight down.
+        ``patina.stains.mesh.control_points(corners, (H, W))`` gives the 16
+        points that 4 corners imply (the homography of the default grid), to
+        move individually and pass back.
     water_amount, particle_size, absorptivity, roughness, deposition_amount, resolvability
         The six parameters; see :class:`StainParameters` for meaning,
         ranges and defaults.

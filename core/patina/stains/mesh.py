@@ -65,9 +65,12 @@ def evaluate(ctrl: np.ndarray, u: np.ndarray, v: np.ndarray
     """
     bu, du = _basis(np.asarray(u, dtype=np.float64))
     bv, dv = _basis(np.asarray(v, dtype=np.float64))
-    point = np.einsum("nj,ni,jic->nc", bv, bu, ctrl)
-    s_u = np.einsum("nj,ni,jic->nc", bv, du, ctrl)
-    s_v = np.einsum("nj,ni,jic->nc", dv, bu, ctrl)
+    rows = ctrl.transpose(1, 0, 2).reshape(4, 8)  # [i, (j, c)]
+    along_u = (bu @ rows).reshape(-1, 4, 2)       # sum_i B_i(u) b_ji, per j
+    d_along_u = (du @ rows).reshape(-1, 4, 2)
+    point = np.einsum("nj,njc->nc", bv, along_u)
+    s_u = np.einsum("nj,njc->nc", bv, d_along_u)
+    s_v = np.einsum("nj,njc->nc", dv, along_u)
     return point, s_u, s_v
 
 
@@ -193,13 +196,17 @@ class ParameterGrid:
         unit = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float32)
         inverse = cv2.getPerspectiveTransform(corners, unit).astype(np.float64)
         uv = cv2.perspectiveTransform(points.reshape(1, -1, 2), inverse).reshape(-1, 2)
+        uv = np.clip(np.nan_to_num(uv, nan=0.5), -0.5, 1.5)  # beyond the horizon: clipped
         for _ in range(30):
             s, s_u, s_v = evaluate(self.ctrl, uv[:, 0], uv[:, 1])
             r = points - s
             det = s_u[:, 0] * s_v[:, 1] - s_u[:, 1] * s_v[:, 0]
-            du = (s_v[:, 1] * r[:, 0] - s_v[:, 0] * r[:, 1]) / det
-            dv = (s_u[:, 0] * r[:, 1] - s_u[:, 1] * r[:, 0]) / det
-            uv = np.clip(uv + np.stack([du, dv], axis=1), -0.5, 1.5)
+            det[np.abs(det) < 1e-12] = np.nan  # folded extrapolation: such points are off
+            step = np.stack([s_v[:, 1] * r[:, 0] - s_v[:, 0] * r[:, 1],
+                             s_u[:, 0] * r[:, 1] - s_u[:, 1] * r[:, 0]], axis=1) / det[:, None]
+            uv = np.clip(uv + step, -0.5, 1.5)
+            if not np.any(np.abs(step) >= 1e-12):  # converged (NaN: given up)
+                break
         residual = np.linalg.norm(points - evaluate(self.ctrl, uv[:, 0], uv[:, 1])[0], axis=1)
         inside = np.all((uv >= 0) & (uv <= 1), axis=1) & (residual < 0.05)
         return uv * np.array([wu - 1, hu - 1]), inside
@@ -228,20 +235,16 @@ def mesh_grid(ctrl: np.ndarray, height: int, width: int) -> ParameterGrid:
     limit = _MAX_GRID_FACTOR * max(height, width)
     wu = int(min(limit, max(2, np.ceil(row_len) + 1)))
     hu = int(min(limit, max(2, np.ceil(col_len) + 1)))
-    u = np.linspace(0.0, 1.0, wu)
-    v = np.linspace(0.0, 1.0, hu)
-    map_xy = np.empty((hu, wu, 2), np.float32)
-    jac = np.empty((hu, wu, 4), np.float32)
-    for j0 in range(0, hu, 256):  # in bands, to bound the temporaries
-        vb = v[j0:j0 + 256]
-        ub, vb = (a.ravel() for a in np.meshgrid(u, vb))
-        s, s_u, s_v = evaluate(ctrl, ub, vb)
-        rows = len(s) // wu
-        map_xy[j0:j0 + rows] = s.reshape(rows, wu, 2)
-        # Eq. 3.10 in pixels per grid cell: d(x, y)/d(pu, pv) = d(x, y)/d(u, v) / (cells - 1).
-        block = np.stack([s_u[:, 0] / (wu - 1), s_v[:, 0] / (hu - 1),
-                          s_u[:, 1] / (wu - 1), s_v[:, 1] / (hu - 1)], axis=1)
-        jac[j0:j0 + rows] = block.reshape(rows, wu, 4)
+    bu, du = _basis(np.linspace(0.0, 1.0, wu))
+    bv, dv = _basis(np.linspace(0.0, 1.0, hu))
+    # Eq. 3.8 on the whole grid, separably: S[a, b] = sum_j sum_i B_j(v_a) B_i(u_b) b_ji.
+    map_xy = np.einsum("aj,bi,jic->abc", bv, bu, ctrl, optimize=True).astype(np.float32)
+    s_u = np.einsum("aj,bi,jic->abc", bv, du, ctrl, optimize=True) / (wu - 1)
+    s_v = np.einsum("aj,bi,jic->abc", dv, bu, ctrl, optimize=True) / (hu - 1)
+    # Eq. 3.10 in pixels per grid cell: d(x, y)/d(pu, pv) = d(x, y)/d(u, v) / (cells - 1).
+    jac = np.stack([s_u[..., 0], s_v[..., 0], s_u[..., 1], s_v[..., 1]], axis=-1)
+    jac = jac.astype(np.float32)
+    del s_u, s_v
     det = np.abs(jac[:, :, 0] * jac[:, :, 3] - jac[:, :, 1] * jac[:, :, 2])
     rho = (det / det.max()).astype(np.float32)  # Eq. 3.11
     b = np.linspace(0.0, 1.0, _BOUNDARY_SAMPLES)

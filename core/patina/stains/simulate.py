@@ -23,6 +23,16 @@ w and D. The wall quantities live on image pixels and are exchanged over the
 particle's footprint, a disc of radius ``rho * particle radius`` with an
 anti-aliased rim. The kernel runs the particles in a fixed order, so a seed
 gives one result.
+
+Where the thesis gives no values (constants in :mod:`.params`): droplets
+start with random masses in ``MASS_START`` at random times during the first
+quarter of an image side's worth of steps (rain does not arrive at once, and
+later drops find the wall already wet); the deposit exchange of Eqs. 3.3-3.4
+runs with a time step of one particle radius travelled, so that a pass leaves
+the same density at any resolution; the wall saturates at ``SATURATION``
+particle masses per footprint and dries (I_sun) in ``DRYING_STEPS`` image
+sides of steps. A particle that leaves the image or mesh, or meets a terminal
+line, takes its load with it.
 """
 
 from __future__ import annotations
@@ -77,11 +87,23 @@ def _node(shape_h, shape_w, pu, pv):
 def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
              m_x, m_y, jac, rho, domain, term_dist, density, water, water_step,
              radius0, roughness, k_abs, k_d, amount, dt, saturation, drying):
-    """Run ``nsteps`` time steps from ``step0`` for every particle; returns how many live."""
+    """Run ``nsteps`` time steps from ``step0`` for every particle; returns how many live.
+
+    Particle arrays (n = particles) are updated in place: ``pos_p`` (n, 2)
+    grid position, ``pos_x`` (n, 2) image position, ``vel`` (n, 2) cells per
+    step, ``mass``, ``carried`` (S), ``alive`` (1 or 0), ``start`` (first
+    step). ``xi`` is (nsteps, n) in [-1, 1]. Wall fields on image pixels,
+    also in place: ``density`` (D), ``water`` (w), ``water_step`` (step of
+    w's last drying update).
+    """
     n = pos_p.shape[0]
     hu, wu = m_x.shape
     height, width = density.shape
     k_s = 1.0 - k_d
+    side = 2 * int(np.ceil(max(radius0, 0.5) + 0.5)) + 1  # rho <= 1 bounds every footprint
+    foot_y = np.empty(side * side, np.int64)
+    foot_x = np.empty(side * side, np.int64)
+    foot_k = np.empty(side * side, np.float64)
     for s in range(nsteps):
         t = step0 + s
         for i in range(n):
@@ -117,24 +139,24 @@ def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
             x_hi = min(int(np.floor(x + reach)), width - 1)
             y_lo = max(int(np.ceil(y - reach)), 0)
             y_hi = min(int(np.floor(y + reach)), height - 1)
-            # Pass 1: footprint weight and mean wetness (drying lazily: I_sun of Eq. 3.2).
+            # Footprint: pixels on the mesh within reach, weight 1 inside the disc, an
+            # anti-aliased rim; the wall's wetness dries lazily here (I_sun of Eq. 3.2).
+            nk = 0
             k_sum = 0.0
             w_sum = 0.0
             for py in range(y_lo, y_hi + 1):
                 for px in range(x_lo, x_hi + 1):
-                    if domain[py, px] == 0:
+                    k = min(1.0, reach - np.sqrt((px - x) ** 2 + (py - y) ** 2))
+                    if k <= 0.0 or domain[py, px] == 0:
                         continue
-                    d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
-                    k = min(1.0, reach - d)
-                    if k <= 0.0:
-                        continue
-                    wet = water[py, px] - drying * (t - water_step[py, px])
-                    wet = max(wet, 0.0)
+                    wet = max(0.0, water[py, px] - drying * (t - water_step[py, px]))
                     water[py, px] = wet
                     water_step[py, px] = t
+                    foot_y[nk], foot_x[nk], foot_k[nk] = py, px, k
+                    nk += 1
                     k_sum += k
                     w_sum += k * wet
-            if k_sum <= 0.0:
+            if nk == 0:
                 alive[i] = 0
                 continue
             # Eq. 3.1 without A/m: dm/dt = -k_a (a - w) / a.
@@ -142,34 +164,18 @@ def _advance(pos_p, pos_x, vel, mass, carried, alive, start, xi, step0, nsteps,
             mass[i] -= dm
             drop = k_s * carried[i] * dt          # Eq. 3.3: -k_S S
             lay = amount * r_here * dt            # Eq. 3.4: + I_D, scaled by rho
-            dying = mass[i] < MASS_MIN
             picked = 0.0
-            # Pass 2: Eq. 3.2 (water into the wall) and Eqs. 3.3-3.4 (deposit exchange).
-            for py in range(y_lo, y_hi + 1):
-                for px in range(x_lo, x_hi + 1):
-                    if domain[py, px] == 0:
-                        continue
-                    d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
-                    k = min(1.0, reach - d)
-                    if k <= 0.0:
-                        continue
-                    water[py, px] += dm * k / k_sum
-                    here = density[py, px]
-                    pick = k_d * dt * k * here
-                    picked += pick
-                    here += (drop / k_sum + lay) * k - pick
-                    density[py, px] = here
+            for q in range(nk):
+                py, px, k = foot_y[q], foot_x[q], foot_k[q]
+                water[py, px] += dm * k / k_sum    # Eq. 3.2 without m/A: the wall absorbs dm
+                pick = k_d * dt * k * density[py, px]   # Eq. 3.3-3.4: + k_D D into the water
+                picked += pick
+                density[py, px] += (drop / k_sum + lay) * k - pick
             carried[i] += picked - drop
-            if dying:
+            if mass[i] < MASS_MIN:
                 # Removed (§3.2.1): the deposit it still carries stays where it stopped.
-                for py in range(y_lo, y_hi + 1):
-                    for px in range(x_lo, x_hi + 1):
-                        if domain[py, px] == 0:
-                            continue
-                        d = np.sqrt((px - x) ** 2 + (py - y) ** 2)
-                        k = min(1.0, reach - d)
-                        if k > 0.0:
-                            density[py, px] += carried[i] * k / k_sum
+                for q in range(nk):
+                    density[foot_y[q], foot_x[q]] += carried[i] * foot_k[q] / k_sum
                 carried[i] = 0.0
                 alive[i] = 0
     count = 0
@@ -190,21 +196,25 @@ def _terminal_distance(terminals: Sequence[np.ndarray], shape: tuple[int, int]) 
 
 def _emit(sources: Sequence[np.ndarray], count: int, grid: ParameterGrid,
           rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """``count`` random points along the source lines (uniform in arc length) on the mesh.
+    """Random points along the source lines (uniform in arc length) on the mesh.
 
-    Returns their image positions (n, 2) and grid positions (n, 2); points
-    off the mesh are dropped.
+    ``count`` is for the whole length; where part of the lines lies off the
+    mesh, that share of the particles is not emitted. Returns the image
+    positions (n, 2) and grid positions (n, 2) of the n emitted particles.
     """
     segments = np.concatenate([np.stack([s[:-1], s[1:]], axis=1) for s in sources])
     lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
-    where = rng.random(count) * lengths.sum()
-    index = np.minimum(np.searchsorted(np.cumsum(lengths), where, side="right"),
-                       len(segments) - 1)
-    offset = where - (np.cumsum(lengths) - lengths)[index]
-    frac = np.clip(offset / np.maximum(lengths[index], 1e-12), 0.0, 1.0)[:, None]
+    ends = np.cumsum(lengths)
+    candidates = max(4 * count, 256)  # to measure the share of the lines on the mesh
+    where = rng.random(candidates) * ends[-1]
+    index = np.minimum(np.searchsorted(ends, where, side="right"), len(segments) - 1)
+    frac = np.clip((where - (ends - lengths)[index]) / np.maximum(lengths[index], 1e-12),
+                   0.0, 1.0)[:, None]
     points = segments[index, 0] + frac * (segments[index, 1] - segments[index, 0])
     grid_points, inside = grid.to_grid(points)
-    return points[inside], grid_points[inside]
+    share = inside.mean()
+    keep = np.flatnonzero(inside)[:max(1, round(count * share)) if share > 0 else 0]
+    return points[keep], grid_points[keep]
 
 
 @dataclass(eq=False)
