@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import cv2
 import numpy as np
 import patina
 import pytest
@@ -150,10 +151,14 @@ def test_propagation_jobs_give_the_core_result(scribbled, job, params, core):
     alpha = np.linspace(0.2, 1, 32, dtype=np.float32)[None, :, None] * np.ones((24, 1, 1))
     rgba = np.concatenate([image, alpha.astype(np.float32)], axis=2)
     request = Request(job, params, {"image": from_array(rgba), "scribbles": from_array(strokes)})
+    # GrabCut refinement draws from OpenCV's global RNG, which the core does not seed: reset
+    # it before each call (a fresh process's state) so both calls see the same numbers.
+    cv2.setRNGSeed(0)
     result = run_job(request)
     (name, layer), = result.layers
     assert name == JOBS[job].outputs[0].name
     got = to_array(layer)
+    cv2.setRNGSeed(0)
     want = core(image, strokes)
     if job == "segment":
         np.testing.assert_array_equal(to_array(result.selection)[:, :, 0], want.mask(1))

@@ -15,9 +15,7 @@ half-float, float32 rounding for the float precisions.
 
 import itertools
 import json
-import os
 import struct
-import subprocess
 import sys
 import time
 import traceback
@@ -30,6 +28,7 @@ gi.require_version("Babl", "0.1")
 from gi.repository import Babl, Gegl, Gimp, GLib  # noqa: E402
 
 sys.path.insert(0, "/opt/patina/core")  # the reference: the core itself, in this Python
+import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import patina  # noqa: E402
 from patina.hosts import JOBS  # noqa: E402
@@ -157,22 +156,14 @@ def rect_mask(layer, rect):
     return mask
 
 
-def fresh_segment(source, strokes):
-    """DeepProp's label image computed in a new Python, as the plug-in computes it.
+def fresh_rng():
+    """Reset OpenCV's global RNG to a new process's state, which the plug-in runs with.
 
-    In this (python-fu-eval) process, a DeepProp segmentation run after an earlier
-    segmentation differs from one run first (measured: labels flip, up to 0.8 apart),
-    although both are seeded; a new process gives the plug-in's conditions.
+    The core's GrabCut refinement draws from that RNG without seeding it, so in this
+    (python-fu-eval) process a segmentation after an earlier one differed from the
+    plug-in's (labels flipped, up to 0.8 apart) although both are seeded.
     """
-    np.save("/tmp/patina-ref-source.npy", source)
-    np.save("/tmp/patina-ref-strokes.npy", strokes)
-    code = ("import numpy as np, patina; s = np.load('/tmp/patina-ref-source.npy'); "
-            "seg = patina.segment(s[..., :3], np.load('/tmp/patina-ref-strokes.npy'), "
-            f"method='deepprop', seed={SEED}); np.save('/tmp/patina-ref-out.npy', "
-            "seg.label_image())")
-    subprocess.run([sys.executable, "-c", code], check=True,
-                   env={**os.environ, "PYTHONPATH": "/opt/patina/core"})
-    return with_alpha(np.load("/tmp/patina-ref-out.npy"), source)
+    cv2.setRNGSeed(0)
 
 
 def blend(result, source, mask):
@@ -246,6 +237,7 @@ def success_case(name, procedure, image, layer, reference, precision="U8_NON_LIN
     layers = image.get_layers()
     position = layers.index(layer)
     new = layers[position - 1] if position else None
+    fresh_rng()
     want, want_selection = reference(source)
     want = with_alpha(want[..., :3], want if want.shape[2] == 4 else source)
     _, nx, ny = new.get_offsets()
@@ -344,8 +336,6 @@ def propagation_cases():
 
     def segment_reference(method, label=-1):
         def reference(source):
-            if method == "deepprop":
-                return fresh_segment(source, strokes), None
             seg = patina.segment(source[..., :3], strokes, method=method, seed=SEED)
             return with_alpha(seg.label_image(), source), (seg.mask(label) if label >= 0 else None)
         return reference

@@ -218,17 +218,17 @@ JOBS: dict[str, Job] = {job.name: job for job in (
                               required_paths=("source",),
                               help="paths named 'source...' where the water starts")),
         params=(
-            Param("water_amount", "Water amount", "float", 300.0, 1.0, 10000.0,
+            Param("water_amount", "Water amount", "float", 600.0, 1.0, 10000.0,
                   help="Particles per source-line length equal to the image's longer side."),
             Param("particle_size", "Particle size (%)", "float", 0.5, 0.05, 5.0,
                   help="Particle diameter in percent of the image's longer side."),
-            Param("absorptivity", "Absorptivity", "float", 0.3, 0.0, 1.0,
+            Param("absorptivity", "Absorptivity", "float", 0.2, 0.0, 1.0,
                   help="How fast the wall soaks up the water: larger values give shorter "
                        "streaks."),
             Param("roughness", "Surface roughness", "float", 5.0, 0.0, 10.0,
                   help="How much cracks and joints of the photograph slow and scatter the "
                        "water."),
-            Param("deposition_amount", "Deposition amount", "float", 0.1, 0.0, 1.0,
+            Param("deposition_amount", "Deposition amount", "float", 0.15, 0.0, 1.0,
                   help="How much deposit the water lays down: larger values give thicker "
                        "stains."),
             Param("resolvability", "Deposition resolvability", "float", 0.3, 0.0, 1.0,
