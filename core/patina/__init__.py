@@ -22,6 +22,12 @@ __version__ = "0.1.0"
 # Public name -> module that defines it, imported on first attribute access.
 _LAZY: dict[str, str] = {
     "StainParameters": ".stains", "StainResult": ".stains", "water_stains": ".stains",
+    "segment": ".propagation",
+    "colorize": ".propagation",
+    "recolor": ".propagation",
+    "tone": ".propagation",
+    "Propagator": ".propagation",
+    "Segmentation": ".propagation",
 }
 
 __all__ = [
