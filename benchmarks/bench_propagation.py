@@ -29,6 +29,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from _common import print_table
+
 from patina.image import load
 from patina.inputs import Scribbles, read_scribbles
 from patina.propagation import Propagator, colorize

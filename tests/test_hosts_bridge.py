@@ -5,8 +5,9 @@ import sys
 
 import cv2
 import numpy as np
-import patina
 import pytest
+
+import patina
 from patina.hosts import (
     JOBS,
     JobCancelled,

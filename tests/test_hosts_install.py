@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+
 from patina.commands import install_plugin
 from patina.hosts import read_config
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from patina.cli import main
 from patina.commands import propagate
 from patina.image import load, save

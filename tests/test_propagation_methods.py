@@ -1,8 +1,9 @@
 """DeepProp end to end: synthetic scenes with known answers, updates, applications, bad input."""
 
 import numpy as np
-import patina
 import pytest
+
+import patina
 from patina import InputError, Scribbles
 from patina.errors import Cancelled
 from patina.image import rgb_to_lab

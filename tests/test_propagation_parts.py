@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import torch
+from scipy.sparse.linalg import spsolve
+
 from patina.propagation.estimate import superpixel_centres, superpixels
 from patina.propagation.features import FeatureImage
 from patina.propagation.instant import InstantPropagation
 from patina.propagation.learning import cross_entropy, subsample
 from patina.propagation.network import DeepPropNet
 from patina.propagation.postprocess import Smoother, edge_beta, levin_affinity
-from scipy.sparse.linalg import spsolve
 
 
 @pytest.mark.parametrize("channels", [1, 3])

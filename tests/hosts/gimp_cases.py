@@ -30,6 +30,7 @@ from gi.repository import Babl, Gegl, Gimp, GLib  # noqa: E402
 sys.path.insert(0, "/opt/patina/core")  # the reference: the core itself, in this Python
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+
 import patina  # noqa: E402
 from patina.hosts import JOBS  # noqa: E402
 from patina.image import srgb_to_linear  # noqa: E402
