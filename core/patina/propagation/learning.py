@@ -50,8 +50,9 @@ class LearningOptions:
     max_epochs : int
         Cap on epochs per stage, for when the stopping rule is slow to fire.
     max_steps : int
-        Budget cap on mini-batch steps per stage (a stage ends after the step
-        that reaches it, with a last check of the error): the stopping rule counts
+        Budget cap on mini-batch steps per stage for two labels, scaled by K / 2
+        for K labels (a stage ends after the step that reaches it, with a last
+        check of the error): the stopping rule counts
         epochs, whose cost grows with |Omega'|, and this keeps learning within
         interactive time on a CPU. Not in the thesis.
     schedule : {"two-stage", "joint"}
@@ -132,6 +133,7 @@ def _stage(net: DeepPropNet, params: list[torch.nn.Parameter], patches: torch.Te
     count = len(targets)
     previous = float("inf")
     steps = 0
+    budget = round(options.max_steps * max(1.0, net.n_labels / 2))
     # Algorithm 2 prints "E - preE > gamma |Omega'|" with preE = 0, which would
     # stop after the first epoch; the text says the rule aborts when the error no
     # longer converges, so a stage stops when it fell by less than gamma |Omega'|.
@@ -146,13 +148,13 @@ def _stage(net: DeepPropNet, params: list[torch.nn.Parameter], patches: torch.Te
             loss.backward()
             optimizer.step()
             steps += 1
-            if steps >= options.max_steps:
+            if steps >= budget:
                 break
         error = _error(net, patches, coords, targets)
-        report(progress, max(epoch / options.max_epochs, steps / options.max_steps),
+        report(progress, max(epoch / options.max_epochs, steps / budget),
                f"epoch {epoch}: E/|Ω'| = {error / count:.3f}")
         if (error < options.epsilon * count or previous - error < options.gamma * count
-                or steps >= options.max_steps):
+                or steps >= budget):
             break
         previous = error
     return epoch
