@@ -269,7 +269,7 @@ class Propagator:
         z = self.estimate(subrange(progress, 0.0, 0.4))
         if self.refine and z.shape[2] > 1:
             # GrabCut starts from the estimated maps; Eq. 6.15 then smooths its labels.
-            labels = grabcut_refine(self.image, z, self.scribbles.labels,
+            labels = grabcut_refine(self.image, z, self.scribbles.labels, seed=self.seed % 2**31,
                                     progress=subrange(progress, 0.4, 0.8))
             z = np.eye(z.shape[2], dtype=np.float32)[labels]
         if self.postprocess and z.shape[2] > 1:

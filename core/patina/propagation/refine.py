@@ -24,7 +24,7 @@ _MIN_SAMPLES = 10  # GrabCut fits 5-component colour models to each side
 
 
 def grabcut_refine(image: np.ndarray, probabilities: np.ndarray, strokes: np.ndarray,
-                   *, iterations: int = 3, max_pixels: int = 200_000,
+                   *, iterations: int = 3, max_pixels: int = 200_000, seed: int = 0,
                    progress: Progress = None) -> np.ndarray:
     """Refined hard labels from soft maps.
 
@@ -42,6 +42,9 @@ def grabcut_refine(image: np.ndarray, probabilities: np.ndarray, strokes: np.nda
         Larger images are cut at a reduced size (area-averaged image and maps,
         nearest-neighbour strokes) and the labels scaled back; the post-processing
         that follows restores the edges at full resolution.
+    seed : int
+        GrabCut's k-means draws from OpenCV's global generator, which is seeded
+        with this before each cut so the result is reproducible.
 
     Returns
     -------
@@ -69,6 +72,7 @@ def grabcut_refine(image: np.ndarray, probabilities: np.ndarray, strokes: np.nda
         mask[strokes == label] = cv2.GC_FGD
         foreground = (mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)
         if foreground.sum() >= _MIN_SAMPLES and (~foreground).sum() >= _MIN_SAMPLES:
+            cv2.setRNGSeed(seed)
             cv2.grabCut(bgr, mask, None, np.zeros((1, 65)), np.zeros((1, 65)), iterations,
                         cv2.GC_INIT_WITH_MASK)
         kept[:, :, label] = (mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)
