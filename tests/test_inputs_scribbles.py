@@ -49,6 +49,16 @@ def test_thin_strokes_still_labelled(tmp_path):
     assert s.n_labels == 1 and int((s.labels == 0).sum()) == 16
 
 
+def test_a_thin_stroke_keeps_its_label_beside_thick_ones():
+    layer = np.zeros((30, 30, 4), np.float32)
+    layer[2:12, 2:12] = [1, 0, 0, 1]      # thick red
+    layer[20:22, 3:28] = [0, 0, 1, 1]     # 2 px blue line: no pixel has a full 3 x 3
+    s = read_scribbles(layer)
+    assert s.n_labels == 2
+    np.testing.assert_allclose(s.colors[1], [0, 0, 1])
+    assert int((s.labels == 1).sum()) == 2 * 25
+
+
 def test_marked_image_against_grey(tmp_path):
     rng = np.random.default_rng(0)
     grey = rng.random((30, 40, 1), dtype=np.float32)

@@ -506,7 +506,8 @@ def _cluster_strokes(
 
     Label colours are taken from stroke pixels inside a stroke (all 3 x 3
     neighbours also stroke pixels of the same quantised colour), so the mixed
-    colours of anti-aliased edges never become labels; every stroke pixel
+    colours of anti-aliased edges never become labels (a stroke too thin to
+    have such pixels offers all of its own); every stroke pixel
     within ``tolerance`` (max channel difference) of a label colour takes
     the nearest one, the rest are dropped.
     """
@@ -523,8 +524,10 @@ def _cluster_strokes(
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             core &= padded[1 + dy: 1 + dy + h, 1 + dx: 1 + dx + w] == key
-    if not core.any():  # strokes thinner than 3 px: use every opaque stroke pixel
-        core = stroke
+    # A stroke thinner than 3 px has no such pixel: all its pixels are candidates.
+    strokes, _ = ndimage.label(stroke, structure=np.ones((3, 3), bool))
+    with_core = np.unique(strokes[core])
+    core |= stroke & ~np.isin(strokes, with_core)
     flat_keys = key[core]
     flat_index = np.flatnonzero(core.ravel())
     uniq, first = np.unique(flat_keys, return_index=True)
