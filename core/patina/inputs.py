@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .image import load_as, to_rgb
 from .validate import as_image, as_mask
 
 __all__ = [
@@ -492,8 +493,6 @@ def _default_palette(n: int) -> np.ndarray:
 
 
 def _load_array(source: object, name: str) -> np.ndarray:
-    from .image import load_as
-
     if isinstance(source, (str, os.PathLike)):
         return load_as(source, name)
     return as_image(source, name)
@@ -621,24 +620,14 @@ def read_scribbles(
         if painted.shape[:2] != reference.shape[:2]:
             raise InputError("marked", f"an image of the original's size {reference.shape[1]} x "
                              f"{reference.shape[0]}", painted)
-        colors = _rgb(painted)
-        stroke = np.max(np.abs(colors - _rgb(reference)), axis=2) > 3.0 / 255
+        colors = to_rgb(painted)
+        stroke = np.max(np.abs(colors - to_rgb(reference)), axis=2) > 3.0 / 255
         name = "marked"
-    if reference is not None and layer_shape(colors) != reference.shape[:2]:
+    if reference is not None and colors.shape[:2] != reference.shape[:2]:
         raise InputError(name, f"a layer of the image's size {reference.shape[1]} x "
                          f"{reference.shape[0]}", colors, f"it is {colors.shape[1]} x "
                          f"{colors.shape[0]}")
     return _cluster_strokes(colors, stroke, float(tolerance), name)
-
-
-def layer_shape(array: np.ndarray) -> tuple[int, int]:
-    """(H, W) of an H x W [x C] array."""
-    return tuple(array.shape[:2])
-
-
-def _rgb(image: np.ndarray) -> np.ndarray:
-    color = image[:, :, :3] if image.shape[2] >= 3 else np.repeat(image[:, :, :1], 3, axis=2)
-    return color
 
 
 def read_mask(mask: object, *, like: object = None, name: str = "mask") -> np.ndarray:
@@ -664,5 +653,5 @@ def read_mask(mask: object, *, like: object = None, name: str = "mask") -> np.nd
         array = value.astype(np.float32)
     shape = None
     if like is not None:
-        shape = tuple(like) if isinstance(like, tuple) else layer_shape(_load_array(like, "like"))
+        shape = tuple(like) if isinstance(like, tuple) else _load_array(like, "like").shape[:2]
     return as_mask(array, name, shape=shape)
