@@ -19,9 +19,10 @@
   them): DeepProp default and alone against cv2.grabCut.
 - colorization: the ``glasses`` and ``flag`` pairs against their colour
   originals (PSNR, mean CIEDE2000): DeepProp, IP, SCM and Levin et al. 2004.
-- speed: 620 x 413 with about 7,700 stroke pixels in 20 strokes against
-  random_walker on the same strokes; an update after one added stroke;
-  1800 x 1200 with about 18,000 stroke pixels, with its peak memory.
+- speed: 620 x 413 with about 7,200 stroke pixels in 20 strokes against
+  cv2.grabCut on the same strokes, with the time of each phase; an update
+  after one added stroke; 1800 x 1200 with about 18,000 stroke pixels, with
+  its peak memory.
 """
 
 from __future__ import annotations
