@@ -6,6 +6,7 @@ import argparse
 import re
 import subprocess
 import sys
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,8 @@ import patina
 from patina import image
 from patina.cli import build_parser, main
 from patina.commands import demo
-from patina.image import to_rgb
+from patina.image import load, to_rgb
+from patina.inputs import read_scribbles
 
 # Subcommands that are not methods; every other one must show in the demo.
 _TOOLS = {"demo", "doctor", "install-plugin"}
@@ -71,6 +73,22 @@ def test_demo_has_a_panel_for_every_method(demo_panels):
         assert result.std() > 0.05, panel.title
         changed = np.abs(result - source).max(axis=2) > 0.02
         assert changed.mean() > 0.01, panel.title
+
+
+def test_demo_shows_the_segmentation_peer_on_the_same_strokes(demo_panels):
+    ours, peer = (next(p for p in demo_panels if p.title.startswith(f"segment: chelsea ({who}"))
+                  for who in ("DeepProp", "the peer"))
+    np.testing.assert_array_equal(ours.controls, peer.controls)
+    path = resources.files("patina") / "samples" / "chelsea_strokes.png"
+    strokes = read_scribbles(strokes=load(Path(str(path))), like=peer.image)
+    # GrabCut keeps its strokes, with fur and eyes (labels 1 and 2) as one foreground
+    # shown in the fur's colour, half over the cat.
+    shown = 0.5 * peer.image + 0.5 * strokes.colors[np.minimum(strokes.labels, 1)]
+    on = strokes.labels >= 0
+    np.testing.assert_allclose(peer.result[on], shown[on], atol=1e-6)
+    # Its own answer, not DeepProp's: they disagree on a visible share of the cat.
+    differ = np.abs(ours.result - peer.result).max(axis=2) > 0.05
+    assert 0.02 < differ.mean() < 0.6
 
 
 def test_demo_writes_pairs_and_a_contact_sheet(tmp_path, capsys, monkeypatch, demo_panels):

@@ -166,8 +166,28 @@ def register(sub) -> None:
     parser.set_defaults(func=run_tone)
 
 
+def _grabcut(image: np.ndarray, scribbles) -> np.ndarray:
+    """The peer on the same strokes: cv2.grabCut (5 iterations) of every label against label 0.
+
+    GrabCut has two labels, so label 0's strokes are its background and all
+    others its foreground; unstroked pixels start as probably background, its
+    own start from a mask. Returns the labels (0 or 1) per pixel.
+    """
+    import cv2
+
+    mask = np.full(scribbles.shape, cv2.GC_PR_BGD, np.uint8)
+    mask[scribbles.labels > 0] = cv2.GC_FGD
+    mask[scribbles.labels == 0] = cv2.GC_BGD
+    bgr = np.ascontiguousarray(np.round(image[:, :, 2::-1] * 255).astype(np.uint8))
+    cv2.setRNGSeed(0)
+    cv2.grabCut(bgr, mask, None, np.zeros((1, 65)), np.zeros((1, 65)), 5,
+                cv2.GC_INIT_WITH_MASK)
+    return ((mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)).astype(np.int32)
+
+
 def demo(progress=None) -> list[Panel]:
-    """Each application on scikit-image's chelsea (bundled strokes) or the Levin-style rose."""
+    """Each application on scikit-image's chelsea (bundled strokes) or the Levin-style rose,
+    with the segmentation's peer, cv2.grabCut, on the same strokes beside it."""
     from ..propagation import colorize, recolor, segment, tone
     from ..samples import load_sample
 
@@ -176,6 +196,7 @@ def demo(progress=None) -> list[Panel]:
     strokes = read_scribbles(strokes=load(Path(str(strokes_path))), like=cat)
     seg = segment(cat, strokes, progress=subrange(progress, 0.0, 0.3))
     overlay = (0.5 * cat + 0.5 * seg.label_image()).astype(np.float32)
+    peer = (0.5 * cat + 0.5 * strokes.colors[_grabcut(cat, strokes)]).astype(np.float32)
     gray = load_sample("rose_gray")
     marked = read_scribbles(marked=load_sample("rose_marked"), like=gray)
     rose = colorize(gray, marked, progress=subrange(progress, 0.3, 0.55))
@@ -184,6 +205,8 @@ def demo(progress=None) -> list[Panel]:
     toned = tone(cat, strokes, [-1.5, 0.7, 0.7], progress=subrange(progress, 0.8, 1.0))
     return [
         Panel("segment: chelsea (DeepProp)", cat, stroke_overlay(strokes), overlay),
+        Panel("segment: chelsea (the peer, cv2.grabCut: fur and eyes as one foreground)", cat,
+              stroke_overlay(strokes), peer),
         Panel("colorize: rose (DeepProp)", gray, stroke_overlay(marked), rose),
         Panel("recolor: chelsea, fur red, eyes green, background kept", cat,
               stroke_overlay(strokes), recolored),
