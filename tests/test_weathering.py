@@ -8,7 +8,7 @@ from scipy import ndimage
 
 import patina
 from patina.weathering import WeatheringParameters, WeatheringSession
-from patina.weathering.appearance import AppearanceMap, degree_map
+from patina.weathering.appearance import AppearanceMap, degree_map, like_the_samples
 from patina.weathering.decompose import decompose, local_extrema
 from patina.weathering.render import GAMMA_TABLE, RGB_FROM_XYZ, WHITE, lab_to_srgb
 from patina.weathering.synthesis import synthesize
@@ -180,6 +180,34 @@ def test_appearance_map_means_per_degree():
     amap = AppearanceMap.build(lab, degree, np.ones((1, 200), bool), 16)
     np.testing.assert_allclose(amap.lookup(np.array([0.0, 1.0])), [(60, -20, 10), (40, 20, 40)],
                                atol=1e-3)
+
+
+def test_shadows_beyond_the_samples_leave_the_reflectance_alone():
+    # Light paint, darker rust with black gaps (a gear's teeth): the gaps project beyond
+    # the most-weathered sample, to degree 1, but lie far off the paint-rust line.
+    # Averaged into W_l(1), they made the rust's S = I_l / W_l (Eq. 4.1) too large, and
+    # deweathered rust came out a third lighter than the paint (white on a real gear).
+    rng = np.random.default_rng(0)
+    light = 1.0 + 0.3 * ndimage.gaussian_filter(rng.standard_normal((48, 64)), 1.0)
+    rusty = np.arange(64)[None] >= 32
+    image = (np.where(rusty[..., None], [0.42, 0.33, 0.30], [0.50, 0.60, 0.50])
+             * light[..., None]).astype(np.float32)
+    gaps = np.zeros((48, 64), bool)
+    gaps[6:44:4, 36:60] = True
+    image[gaps] = 0.03
+    roi = np.zeros((48, 64), np.float32)
+    roi[2:-2, 2:-2] = 1
+    lab = patina.image.rgb_to_lab(image)
+    least, most = (12, 24), (48, 25)
+    alike = like_the_samples(lab, lab[24, 12], lab[25, 48], luminance_weight=0.5)
+    rust, paint = (roi > 0) & ~gaps & rusty, (roi > 0) & ~rusty
+    assert not alike[gaps].any() and alike[rust].mean() > 0.95 and alike[paint].mean() > 0.95
+    session = WeatheringSession(image, roi, least, most, geometric_details=False)
+    out = session.set_amount(1.0, mode="deweather")
+    # W_l(1) is the rust's own mean L, so deweathered rust is as light as the paint.
+    assert abs(session.new_table[-1, 0] - lab[rust, 0].mean()) < 1.5
+    after = patina.image.rgb_to_lab(out)[rust, 0]
+    assert after.mean() < 1.15 * lab[paint, 0].mean()
 
 
 def test_same_seed_same_output_and_alpha_untouched(plate, roi):

@@ -3,7 +3,8 @@
 In CIE L*a*b*, a pixel's weathering degree is its place between the
 least-weathered and the most-weathered sample colour (0 and 1). The
 appearance map gives, for each degree, the mean L*a*b* of the region's
-pixels of about that degree: its L is the reflectance luminance W_l, and the
+pixels of about that degree (those near the line through the samples: see
+:func:`like_the_samples`): its L is the reflectance luminance W_l, and the
 shading is S = I_l / W_l (Eq. 4.1); chroma is the pixel's own ab.
 """
 
@@ -17,12 +18,14 @@ from scipy import ndimage
 
 from ..errors import InputError
 
-__all__ = ["AppearanceMap", "degree_map", "region_mask", "sample_color", "sample_pixels"]
+__all__ = ["AppearanceMap", "degree_map", "like_the_samples", "region_mask", "sample_color",
+           "sample_pixels"]
 
 # Two samples closer than this (Delta E, after the luminance weight) are "the same colour".
 MIN_SAMPLE_DISTANCE = 2.0
 POINT_RADIUS = 2  # a picked point averages the region's pixels in its 5 x 5 window
 POINT_TOLERANCE = 10.0  # ... those within this Delta E of the picked pixel
+MAP_DISTANCE = 0.5  # the appearance map's pixels: this far from the samples' line, at most
 
 
 def region_mask(roi: np.ndarray, name: str = "roi") -> np.ndarray:
@@ -109,6 +112,28 @@ def degree_map(lab: np.ndarray, least: np.ndarray, most: np.ndarray, *,
     offset = np.float32(least @ (weight * axis) / length2)
     degree = lab @ unit - offset
     return np.clip(degree, 0.0, 1.0, out=degree).astype(np.float32, copy=False)
+
+
+def like_the_samples(lab: np.ndarray, least: np.ndarray, most: np.ndarray, *,
+                     luminance_weight: float) -> np.ndarray:
+    """Pixels of the colours along the samples' axis, as a bool mask (§4.1).
+
+    A pixel's distance (Delta E with the luminance weight) from the line
+    through the two samples, at most ``MAP_DISTANCE`` of their distance. The
+    appearance map learns from these only. Off the line lie colours the
+    samples do not describe, such as the shadows in a gear's gaps: their
+    projection takes degree 1, but averaged into W_l(1) they pulled it far
+    below the most-weathered sample's own L, so that S = I_l / W_l (Eq. 4.1)
+    of the rust itself reached 1.9 and deweathering it clipped to white.
+    Along the line, beyond a sample (brighter lichen, deeper rust), colours
+    still count: they are that material more so.
+    """
+    weight = np.array([luminance_weight, 1.0, 1.0], np.float32)
+    axis = ((most - least) * weight).astype(np.float32)
+    relative = (lab - least.astype(np.float32)) * weight
+    along = relative @ (axis / float(axis @ axis))
+    offset = relative - along[..., None] * axis
+    return np.linalg.norm(offset, axis=-1) <= MAP_DISTANCE * np.linalg.norm(axis)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,14 @@ from ..validate import (
     join_alpha,
     split_alpha,
 )
-from .appearance import AppearanceMap, degree_map, region_mask, sample_color, sample_pixels
+from .appearance import (
+    AppearanceMap,
+    degree_map,
+    like_the_samples,
+    region_mask,
+    sample_color,
+    sample_pixels,
+)
 from .decompose import decompose
 from .params import WeatheringParameters, parameters
 from .render import brush_dab, evolve, growth_rate, render_box
@@ -116,7 +123,7 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     report(progress, 0.0, "degree map")
     if least is None:  # a target without samples: all of it is unweathered (§4.3)
         degree = np.zeros(region.shape, np.float32)
-        least_px = most_px = region
+        least_px = most_px = region_for_map = region
     else:
         least_px = sample_pixels(least, region_full, names[1])[y0:y1, x0:x1]
         most_px = sample_pixels(most, region_full, names[2])[y0:y1, x0:x1]
@@ -124,7 +131,10 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
                   for sample, pixels in ((least, least_px), (most, most_px))]
         degree = degree_map(lab, *colors, luminance_weight=params.luminance_weight,
                             name=names[2])
-    appearance = AppearanceMap.build(lab, degree, region, params.bins)
+        alike = region & like_the_samples(lab, *colors,
+                                          luminance_weight=params.luminance_weight)
+        region_for_map = alike if alike.any() else region
+    appearance = AppearanceMap.build(lab, degree, region_for_map, params.bins)
     reflectance = appearance.lookup(degree)
     shading = (lab[:, :, 0] / reflectance[:, :, 0]).astype(np.float32)  # Eq. 4.1
     if details:
