@@ -33,8 +33,10 @@ def segment(image: object, scribbles: object, *, method: str = "deepprop", seed:
     The network's probability maps, with the labels' colour models fitted to
     the labeling (GrabCut's mixtures, :mod:`patina.propagation.colour_model`),
     are the data term of a contrast-sensitive graph cut that keeps the strokes
-    (:mod:`patina.propagation.graphcut`), alternated with the colour fits; its
-    labels become soft masks through a guided filter. ``refine=False`` gives
+    (:mod:`patina.propagation.graphcut`), alternated with the colour fits;
+    each label keeps only the regions connected to its own strokes
+    (:mod:`patina.propagation.connectivity`: stroke each object you want), and
+    the labels become soft masks through a guided filter. ``refine=False`` gives
     the thesis's pipeline alone: the maps post-processed with Eq. 6.15.
 
     Parameters

@@ -23,6 +23,7 @@ from ..validate import (
     split_alpha,
 )
 from .colour_model import Palette, fuse_with_colour
+from .connectivity import connect_to_strokes
 from .estimate import estimate, network_estimator, superpixel_centres, superpixels
 from .features import FeatureCache, FeatureImage
 from .graphcut import Fusion, PixelGraph, fuse_labels, soft_masks
@@ -165,8 +166,9 @@ class Propagator:
         Fuse :meth:`predict`'s maps with the image's edges in a graph cut
         (:mod:`.graphcut`; not in the thesis): the network's probabilities and
         the labels' colour models (:mod:`.colour_model`) are its data term,
-        strokes are kept, and the labels are turned into soft masks by a guided
-        filter. False gives the thesis's pipeline alone (Eq. 6.15 on the maps).
+        strokes are kept, every region of a label not connected to a stroke of
+        that label goes to its neighbours' (:mod:`.connectivity`), and the
+        labels are turned into soft masks by a guided filter. False gives the thesis's pipeline alone (Eq. 6.15 on the maps).
     smoothness : float
         The graph cut's weight of a label change across an edge of no contrast.
     colour_iterations : int
@@ -317,7 +319,9 @@ class Propagator:
                                             rng=np.random.default_rng(self.seed),
                                             progress=progress)
             self._fused_with = made_with
-        labels = self._fusion.labels
+        # Each label's regions connected to its strokes; the cached fusion keeps the cut's
+        # own labels, which an update's cut resumes from.
+        labels = connect_to_strokes(self._fusion.labels, self._fusion.strokes, z.shape[2])
         if self.fusion_scale < 1.0:
             labels = cv2.resize(labels, self.shape[::-1], interpolation=cv2.INTER_NEAREST)
             labels = np.where(strokes >= 0, strokes, labels)
