@@ -168,7 +168,8 @@ class Propagator:
         the labels' colour models (:mod:`.colour_model`) are its data term,
         strokes are kept, every region of a label not connected to a stroke of
         that label goes to its neighbours' (:mod:`.connectivity`), and the
-        labels are turned into soft masks by a guided filter. False gives the thesis's pipeline alone (Eq. 6.15 on the maps).
+        labels are turned into soft masks by a guided filter. False gives the
+        thesis's pipeline alone (Eq. 6.15 on the maps).
     smoothness : float
         The graph cut's weight of a label change across an edge of no contrast.
     colour_iterations : int
