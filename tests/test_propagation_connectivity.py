@@ -24,6 +24,20 @@ def test_regions_without_their_labels_stroke_go_to_their_neighbours():
     assert out.dtype == np.int32
 
 
+def test_a_seam_narrower_than_the_gap_cuts_nothing_off():
+    labels = np.zeros((20, 30), np.int32)
+    labels[5:15, 3:12] = 1
+    labels[5:15, 14:20] = 1  # two columns of label 0 between the parts
+    strokes = np.full(labels.shape, -1, np.int32)
+    strokes[0, 0] = 0
+    strokes[10, 5] = 1
+    np.testing.assert_array_equal(connect_to_strokes(labels, strokes, 2, gap=1), labels)
+    cut = connect_to_strokes(labels, strokes, 2, gap=0)
+    assert cut[5:15, 14:20].sum() == 0 and cut[5:15, 3:12].all()
+    np.testing.assert_array_equal(connect_to_strokes(labels, strokes, 2, gap=0),
+                                  connect_to_strokes(labels, strokes, 2))
+
+
 def test_nested_orphans_three_labels_and_an_unstroked_label():
     labels = np.zeros((20, 20), np.int32)
     labels[:, 10:] = 1

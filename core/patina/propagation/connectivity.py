@@ -10,10 +10,22 @@ segmentation with connectivity priors", CVPR 2008), here applied after the cut
 rather than inside it. A connected region (8-neighbour, as the fusion's
 pairwise term) of label k that holds no stroke pixel of label k goes to the
 label most common among its kept neighbours, repeated until every region
-holds a stroke of its own label. Every label is treated alike: no label is the
-background, so a region of any label cut off from its strokes (a hole of one
-label inside another's region, with no stroke in it) is reassigned the same
-way.
+holds a stroke of its own label.
+
+Regions of a label separated by a seam of at most ``2 gap`` pixels count as
+one. The fusion passes half a superpixel's side, so a seam of another label
+narrower than a superpixel, below the network's own resolution (its maps are
+constant per superpixel, §6.3.1), cuts nothing off (F1 on the even half of the
+GrabCut images, set 1: 0.883 without, 0.886 at half a side, 0.889 at 0.8 and
+1.2 sides).
+
+Every label is treated alike: no label is the background. So a region of any
+label cut off from its strokes is reassigned the same way, and that is also
+this step's failure mode: a hole of the background inside an object, with no
+stroke in it and behind a rim wider than the gap, joins the object (the
+handles of scissors), and a part of an object that the cut separated from its
+stroked part by a band of the other label is lost (legs below shorts the cut
+gave away). A stroke in the part keeps it.
 """
 
 from __future__ import annotations
@@ -26,7 +38,12 @@ __all__ = ["connect_to_strokes"]
 _EIGHT = np.ones((3, 3), np.uint8)
 
 
-def connect_to_strokes(labels: np.ndarray, strokes: np.ndarray, n_labels: int) -> np.ndarray:
+def _disc(radius: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1,) * 2)
+
+
+def connect_to_strokes(labels: np.ndarray, strokes: np.ndarray, n_labels: int, *,
+                       gap: int = 0) -> np.ndarray:
     """``labels`` with every region that holds no stroke of its label given to its neighbours.
 
     Parameters
@@ -38,6 +55,9 @@ def connect_to_strokes(labels: np.ndarray, strokes: np.ndarray, n_labels: int) -
         keeps all its regions (it has nothing to be connected to).
     n_labels : int
         K.
+    gap : int
+        Regions of a label separated by at most ``2 gap`` pixels (each dilated
+        by a disc of radius ``gap``, and the discs touch) are one region.
 
     Returns
     -------
@@ -53,10 +73,17 @@ def connect_to_strokes(labels: np.ndarray, strokes: np.ndarray, n_labels: int) -
         if not mine.any():
             kept |= out == k
             continue
-        count, regions, stats, _ = cv2.connectedComponentsWithStats(
-            (out == k).astype(np.uint8), connectivity=8)
-        stroked = np.zeros(count, dtype=bool)
-        stroked[regions[mine & (out == k)]] = True
+        own = (out == k).astype(np.uint8)
+        count, regions, stats, _ = cv2.connectedComponentsWithStats(own, connectivity=8)
+        # Regions at most 2 gap pixels apart are one: a cut's thin seam of another label
+        # (a shadow line across a leg) does not cut a part off.
+        reach = cv2.dilate(own, _disc(gap)) if gap else own
+        _, joined = cv2.connectedComponents(reach, connectivity=8)
+        stroked_joined = np.zeros(int(joined.max()) + 1, dtype=bool)
+        stroked_joined[joined[mine & (out == k)]] = True
+        group = np.zeros(count, dtype=np.int64)
+        group[regions.ravel()] = joined.ravel()
+        stroked = stroked_joined[group]
         stroked[0] = False  # 0 is the pixels of other labels
         kept |= stroked[regions]
         for r in np.flatnonzero(~stroked[1:]) + 1:

@@ -320,9 +320,13 @@ class Propagator:
                                             rng=np.random.default_rng(self.seed),
                                             progress=progress)
             self._fused_with = made_with
-        # Each label's regions connected to its strokes; the cached fusion keeps the cut's
-        # own labels, which an update's cut resumes from.
-        labels = connect_to_strokes(self._fusion.labels, self._fusion.strokes, z.shape[2])
+        # Each label's regions connected to its strokes, across seams narrower than a
+        # superpixel (connectivity); the cached fusion keeps the cut's own labels, which an
+        # update's cut resumes from.
+        side = 0.0 if self.segments is None else np.sqrt(
+            np.prod(self.graph.shape) / (int(self.segments.max()) + 1))
+        labels = connect_to_strokes(self._fusion.labels, self._fusion.strokes, z.shape[2],
+                                    gap=round(side / 2))
         if self.fusion_scale < 1.0:
             labels = cv2.resize(labels, self.shape[::-1], interpolation=cv2.INTER_NEAREST)
             labels = np.where(strokes >= 0, strokes, labels)
