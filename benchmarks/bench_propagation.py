@@ -40,6 +40,7 @@ from _common import print_table
 from patina.image import load
 from patina.inputs import Scribbles, read_scribbles
 from patina.propagation import Propagator, colorize
+from patina.propagation.connectivity import connect_to_strokes
 from patina.propagation.estimate import network_estimator
 from patina.propagation.features import FeatureImage
 from patina.propagation.sparse_control import SparseControlModel
@@ -496,8 +497,13 @@ _FUSION = [
     ("+ colour models, 1 iteration", lambda prop, z: _fuse_colour(prop, z, 1)),
     ("+ colour models, 3 iterations", lambda prop, z: _fuse_colour(prop, z, 3)),
     ("+ colour models, network weight 0.5", lambda prop, z: _fuse_colour(prop, z, 2, 0.5)),
-    ("+ colour models, 2 iterations, network weight 0.3 (default)",
+    ("+ colour models, 2 iterations, network weight 0.3 (last session's default)",
      lambda prop, z: _fuse_colour(prop, z, 2)),
+    ("+ each label's regions connected to its strokes, gap 0",
+     lambda prop, z: connect_to_strokes(_fuse_colour(prop, z, 2), prop.scribbles.labels, 2)),
+    ("+ connected across seams up to a superpixel's side (default)",
+     lambda prop, z: connect_to_strokes(_fuse_colour(prop, z, 2), prop.scribbles.labels, 2,
+                                        gap=prop.seam_gap)),
     ("cv2.grabCut from the strokes (peer)", lambda prop, z: ~_grabcut(prop.image,
                                                                       prop.scribbles.labels)),
 ]

@@ -300,6 +300,15 @@ class Propagator:
             self._palette = Palette.from_image(self._to_fusion(self.image, cv2.INTER_AREA))
         return self._palette
 
+    @property
+    def seam_gap(self) -> int:
+        """The fusion's connectivity gap (:mod:`.connectivity`): half a superpixel's side on
+        the fusion's grid, so seams narrower than a superpixel cut no region off (0 without
+        superpixels)."""
+        if self.segments is None:
+            return 0
+        return round(0.5 * np.sqrt(np.prod(self.graph.shape) / (int(self.segments.max()) + 1)))
+
     def _fuse(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Graph-cut labels from the maps (:mod:`.graphcut`), made soft masks at full size."""
         strokes = self.scribbles.labels
@@ -320,13 +329,9 @@ class Propagator:
                                             rng=np.random.default_rng(self.seed),
                                             progress=progress)
             self._fused_with = made_with
-        # Each label's regions connected to its strokes, across seams narrower than a
-        # superpixel (connectivity); the cached fusion keeps the cut's own labels, which an
-        # update's cut resumes from.
-        side = 0.0 if self.segments is None else np.sqrt(
-            np.prod(self.graph.shape) / (int(self.segments.max()) + 1))
+        # The cached fusion keeps the cut's own labels, which an update's cut resumes from.
         labels = connect_to_strokes(self._fusion.labels, self._fusion.strokes, z.shape[2],
-                                    gap=round(side / 2))
+                                    gap=self.seam_gap)
         if self.fusion_scale < 1.0:
             labels = cv2.resize(labels, self.shape[::-1], interpolation=cv2.INTER_NEAREST)
             labels = np.where(strokes >= 0, strokes, labels)
