@@ -216,12 +216,14 @@ def test_levin_interpolation_keeps_known_values_and_solvers_agree():
                                atol=1e-5)
 
 
-def test_adam_steps_as_torch_optim_adam():
+@pytest.mark.parametrize(("fused", "tolerance"), [(True, 0.0), (False, 1e-6)])
+def test_adam_steps_as_torch_optim_adam(fused, tolerance):
+    # torch's fused kernel bit for bit; its unfused Adam up to float rounding.
     torch.manual_seed(0)
     ours, theirs = torch.nn.Linear(20, 3), torch.nn.Linear(20, 3)
     theirs.load_state_dict(ours.state_dict())
     ours_opt = Adam(list(ours.parameters()), 1e-2)
-    theirs_opt = torch.optim.Adam(theirs.parameters(), lr=1e-2)
+    theirs_opt = torch.optim.Adam(theirs.parameters(), lr=1e-2, fused=fused)
     x = torch.rand(64, 20)
     start = float((ours(x) ** 2).sum().detach())
     for _ in range(50):
@@ -230,5 +232,5 @@ def test_adam_steps_as_torch_optim_adam():
             (net(x) ** 2).sum().backward()
             optimizer.step()
     for p, q in zip(ours.parameters(), theirs.parameters(), strict=True):
-        torch.testing.assert_close(p, q, rtol=1e-6, atol=1e-7)
+        torch.testing.assert_close(p, q, rtol=tolerance, atol=tolerance / 10)
     assert float((ours(x) ** 2).sum().detach()) < 0.5 * start

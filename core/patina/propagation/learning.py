@@ -10,7 +10,6 @@ that Fig. 6.6 compares it to.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -168,11 +167,15 @@ def cross_entropy(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
 
 
 class Adam:
-    """Adam (Kingma and Ba 2015) as ``torch.optim.Adam`` computes it (no weight decay).
+    """Adam (Kingma and Ba 2015) as ``torch.optim.Adam(fused=True)`` computes it (no weight
+    decay): torch's fused kernel, one pass over each parameter per step.
 
-    Written out because any ``torch.optim`` optimiser imports ``torch._dynamo`` on its
-    first use in a process: 2.0 s measured on the benchmark machine, more than a whole
-    fit of a 620 x 413 image, paid again by every CLI run and host session.
+    Not ``torch.optim`` itself: any of its optimisers imports ``torch._dynamo`` on its first
+    use in a process, 2.0 s measured on the benchmark machine, more than a whole fit of a
+    620 x 413 image, paid again by every CLI run and host session. The fused kernel is
+    torch's own (``torch._fused_adam_``, which ``torch.optim.Adam`` calls with
+    ``fused=True``): a step of the whole network took 4.8 ms with the seven elementwise
+    passes of the unfused update and a third of it fused, a third of a fit's time saved.
 
     Parameters
     ----------
@@ -189,9 +192,13 @@ class Adam:
                  betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8):
         self.params = list(params)
         self.lr, self.betas, self.eps = lr, betas, eps
-        self.moments = [(torch.zeros_like(p), torch.zeros_like(p)) for p in self.params]
-        self._denominators = [torch.empty_like(p) for p in self.params]
-        self.steps = 0
+        self.moments = [(torch.zeros_like(p, memory_format=torch.preserve_format),
+                         torch.zeros_like(p, memory_format=torch.preserve_format))
+                        for p in self.params]
+        # Each parameter's own step count, as torch.optim keeps it (a parameter without a
+        # gradient in a step does not advance).
+        self.steps = [torch.zeros((), dtype=torch.float32, device=p.device)
+                      for p in self.params]
 
     def zero_grad(self) -> None:
         for p in self.params:
@@ -200,18 +207,15 @@ class Adam:
     @torch.no_grad()
     def step(self) -> None:
         """One update of every parameter with a gradient, from its ``grad``."""
-        self.steps += 1
-        beta1, beta2 = self.betas
-        step_size = self.lr / (1 - beta1 ** self.steps)
-        root_correction = math.sqrt(1 - beta2 ** self.steps)
-        for p, (m, v), denominator in zip(self.params, self.moments, self._denominators,
-                                          strict=True):
-            if p.grad is None:
-                continue
-            m.lerp_(p.grad, 1 - beta1)
-            v.mul_(beta2).addcmul_(p.grad, p.grad, value=1 - beta2)
-            torch.sqrt(v, out=denominator).div_(root_correction).add_(self.eps)
-            p.addcdiv_(m, denominator, value=-step_size)
+        live = [i for i, p in enumerate(self.params) if p.grad is not None]
+        if not live:
+            return
+        steps = [self.steps[i] for i in live]
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_([self.params[i] for i in live], [self.params[i].grad for i in live],
+                           [self.moments[i][0] for i in live], [self.moments[i][1] for i in live],
+                           [], steps, lr=self.lr, beta1=self.betas[0], beta2=self.betas[1],
+                           weight_decay=0.0, eps=self.eps, amsgrad=False, maximize=False)
 
 
 def _stage(net: DeepPropNet, params: list[torch.nn.Parameter],
