@@ -71,3 +71,54 @@ def test_noisy_grid_matches_scipy():
     np.testing.assert_array_equal(side, _scipy_source_side(terminal, first, second, weight,
                                                            weight))
     assert 0.2 < side.mean() < 0.6  # the disc, roughly, survives the noise
+
+
+def _grid(h, w):
+    index = np.arange(h * w).reshape(h, w)
+    first = np.concatenate([index[:, :-1].ravel(), index[:-1].ravel(),
+                            index[:-1, :-1].ravel(), index[:-1, 1:].ravel()])
+    second = np.concatenate([index[:, 1:].ravel(), index[1:].ravel(),
+                             index[1:, 1:].ravel(), index[1:, :-1].ravel()])
+    return first, second
+
+
+def _disc(rng, h, w, weight):
+    """Terminals leaning to the source in a disc and to the sink outside, in noise."""
+    ys, xs = np.divmod(np.arange(h * w), w)
+    inside = np.hypot(ys - h / 2, xs - w / 2) < min(h, w) / 3
+    return np.round(weight * (2 * inside - 1) + rng.normal(0, weight, h * w)).astype(np.int64)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_asymmetric_grids_match_scipy(seed):
+    # Directed capacities (an alpha-expansion move's edges) and a terminal at every node,
+    # as in the fusion's bands: long augmenting paths, adoptions through both trees.
+    rng = np.random.default_rng(10 + seed)
+    shares = []
+    for _ in range(20):
+        h, w = rng.integers(5, 40, 2)
+        first, second = _grid(h, w)
+        forward, backward = rng.integers(0, 1000, (2, first.size))
+        terminal = _disc(rng, h, w, 3000)
+        side = source_side(terminal, first, second, forward, backward)
+        np.testing.assert_array_equal(
+            side, _scipy_source_side(terminal, first, second, forward, backward))
+        shares.append(side.mean())
+    assert 0.1 < np.mean(shares) < 0.6  # cuts through the graphs, not around them
+
+
+def test_capacities_beyond_32_bits_give_the_same_cut():
+    # Scaling every capacity scales every cut: the same minimal cut, here computed with
+    # 64-bit capacities (their sum is above 2^31) against 32-bit ones and scipy's.
+    rng = np.random.default_rng(7)
+    first, second = _grid(30, 40)
+    forward, backward = rng.integers(0, 1000, (2, first.size))
+    terminal = _disc(rng, 30, 40, 3000)
+    side = source_side(terminal, first, second, forward, backward)
+    scale = 2 ** 22
+    assert (np.abs(terminal).sum() + forward.sum() + backward.sum()) * scale > 2 ** 31
+    np.testing.assert_array_equal(
+        source_side(terminal * scale, first, second, forward * scale, backward * scale), side)
+    np.testing.assert_array_equal(side, _scipy_source_side(terminal, first, second, forward,
+                                                           backward))
+    assert 0.2 < side.mean() < 0.8
