@@ -100,7 +100,8 @@ def test_bad_command_line_input_exits_2(files, capsys):
 
 def test_demo_panels(demo_panels):
     panels = [p for p in demo_panels if p.command in ("segment", "colorize", "recolor", "tone")]
-    assert [p.command for p in panels] == ["segment", "colorize", "recolor", "tone"]
+    # DeepProp's segmentation, then its peer's (cv2.grabCut) on the same strokes.
+    assert [p.command for p in panels] == ["segment", "segment", "colorize", "recolor", "tone"]
     for panel in panels:
         assert panel.result.ndim == 3 and panel.result.shape[2] == 3
         assert panel.result.dtype == np.float32
@@ -109,7 +110,7 @@ def test_demo_panels(demo_panels):
         on = panel.controls[:, :, 3] == 1
         assert 0.005 < on.mean() < 0.3
         assert len(np.unique(panel.controls[on, :3], axis=0)) <= 16
-    _, colorize, recolor, tone = panels
+    _, _, colorize, recolor, tone = panels
     # A grey rose in, a coloured one out.
     assert np.ptp(colorize.image, axis=2).max() <= 3 / 255
     assert np.ptp(colorize.result, axis=2).mean() > 0.05

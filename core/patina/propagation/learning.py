@@ -174,8 +174,9 @@ class Adam:
     use in a process, 2.0 s measured on the benchmark machine, more than a whole fit of a
     620 x 413 image, paid again by every CLI run and host session. The fused kernel is
     torch's own (``torch._fused_adam_``, which ``torch.optim.Adam`` calls with
-    ``fused=True``): a step of the whole network took 4.8 ms with the seven elementwise
-    passes of the unfused update and a third of it fused, a third of a fit's time saved.
+    ``fused=True``): a step of the whole network's 365,000 parameters took 2.3 ms with the
+    seven elementwise passes of the unfused update and 0.65 ms fused, about 0.6 s of a
+    fit's 200 steps on the benchmark machine.
 
     Parameters
     ----------
