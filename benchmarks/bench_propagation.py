@@ -21,13 +21,14 @@
   originals (PSNR, mean CIEDE2000): DeepProp, IP, SCM and Levin et al. 2004.
 - speed: 620 x 413 with about 7,200 stroke pixels in 20 strokes against
   cv2.grabCut on the same strokes, with the time of each phase; an update
-  after one added stroke; 1800 x 1200 with about 18,000 stroke pixels, with
+  after one added stroke (the median of five from the same state); 1800 x 1200 with about 18,000 stroke pixels, with
   its peak memory.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import glob
 import multiprocessing
 import resource
@@ -557,6 +558,9 @@ def _colour_model_cost(prop: Propagator) -> dict:
     return seconds
 
 
+_UPDATE_RUNS = 5
+
+
 def _load() -> str:
     return "load average " + " ".join(open("/proc/loadavg").read().split()[:3])
 
@@ -595,10 +599,15 @@ def speed() -> None:
     prop.refine = True
     colour = _colour_model_cost(prop)
     prop.predict()  # the fusion an update starts from is the default one
+    # The update, a third of a second, is timed five times from the same state (a copy each
+    # time) and its median reported: one timing on the shared cores swung by a fifth.
     up_phases: dict = {}
     up_cpu: dict = {}
-    (_, t_up), _, c_up = _cpu_timed(_profiled_fit_predict, prop, more, up_phases, update=True,
-                                    cpu=up_cpu)
+    runs = [_cpu_timed(_profiled_fit_predict, copy.deepcopy(prop), more, up_phases, update=True,
+                       cpu=up_cpu) for _ in range(_UPDATE_RUNS)]
+    t_up, c_up = float(np.median([r[0][1] for r in runs])), float(np.median([r[2] for r in runs]))
+    up_phases = {k: [float(np.median(v))] for k, v in up_phases.items()}
+    up_cpu = {k: [float(np.median(v))] for k, v in up_cpu.items()}
     again = "  estimation again (cached features)"
     rows = [["cv2.grabCut (5 iterations, same strokes)", t_gc, c_gc],
             ["DeepProp default segment (+ graph-cut fusion)", t_default,
@@ -608,8 +617,8 @@ def speed() -> None:
             ["DeepProp alone (Eq. 6.15 post-process instead of fusion)",
              t_default - phases["fusion"][0] + t_alone - phases[again][0],
              c_default - cpu["fusion"][0] + c_alone - 2 * cpu[again][0]],
-            ["Propagator.update after one added stroke (+ estimate, fusion)", t_up,
-             c_up - up_cpu[again][0]],
+            [f"Propagator.update after one added stroke (+ estimate, fusion; median of "
+             f"{_UPDATE_RUNS})", t_up, c_up - up_cpu[again][0]],
             *[[f"  of which {k}", v[0], up_cpu[k][0]] for k, v in up_phases.items()]]
     print_table(f"Speed, 620 x 413, {np.sum(labels >= 0)} stroke pixels in 20 strokes, 2 labels "
                 "(targets: default <= 1.5x grabCut, update <= 0.3 s; thesis Fig. 6.1: 97.4 s)",
