@@ -21,8 +21,8 @@
   originals (PSNR, mean CIEDE2000): DeepProp, IP, SCM and Levin et al. 2004.
 - speed: 620 x 413 with about 7,200 stroke pixels in 20 strokes against
   cv2.grabCut on the same strokes, with the time of each phase; an update
-  after one added stroke (the median of five from the same state); 1800 x 1200 with about 18,000 stroke pixels, with
-  its peak memory.
+  after one added stroke (the median of five from the same state); 1800 x
+  1200 with about 18,000 stroke pixels, with its peak memory.
 """
 
 from __future__ import annotations
