@@ -44,19 +44,11 @@ def source_side(terminal: np.ndarray, first: np.ndarray, second: np.ndarray,
         True for the nodes reachable from the source in the residual graph of a
         maximum flow.
     """
-    terminal, forward, backward = (np.asarray(a) for a in (terminal, forward, backward))
-    # 32-bit nodes, arcs and capacities where they fit (the fusion's always do: its
-    # capacities sum below 2^30), half the memory of 64-bit ones; a flow never exceeds
-    # the capacities' sum, so neither does any residual.
-    total = int(np.abs(terminal).sum()) + int(forward.sum()) + int(backward.sum())
-    narrow = total < 2 ** 31 and terminal.size + 1 < 2 ** 31 and 2 * forward.size < 2 ** 31
-    capacity = np.int32 if narrow else np.int64
-    node = np.int32 if narrow else np.int64
-    return _solve(np.ascontiguousarray(terminal, dtype=capacity),
-                  np.ascontiguousarray(first, dtype=node),
-                  np.ascontiguousarray(second, dtype=node),
-                  np.ascontiguousarray(forward, dtype=capacity),
-                  np.ascontiguousarray(backward, dtype=capacity))
+    return _solve(np.ascontiguousarray(terminal, dtype=np.int64),
+                  np.ascontiguousarray(first, dtype=np.int64),
+                  np.ascontiguousarray(second, dtype=np.int64),
+                  np.ascontiguousarray(forward, dtype=np.int64),
+                  np.ascontiguousarray(backward, dtype=np.int64))
 
 
 @njit(cache=True, nogil=True)
@@ -64,23 +56,22 @@ def _arcs(n, first, second, forward, backward):
     """Both directions of every edge, grouped by tail (a counting sort): each node's arcs
     are start[i]:start[i + 1], with their head, residual capacity and reverse arc."""
     edges = first.size
-    start = np.zeros(n + 1, first.dtype)
+    start = np.zeros(n + 1, np.int64)
     for e in range(edges):
         start[first[e] + 1] += 1
         start[second[e] + 1] += 1
     for i in range(n):
         start[i + 1] += start[i]
     fill = start[:-1].copy()
-    head = np.empty(2 * edges, first.dtype)
-    capacity = np.empty(2 * edges, forward.dtype)
-    sister = np.empty(2 * edges, first.dtype)
+    head = np.empty(2 * edges, np.int64)
+    capacity = np.empty(2 * edges, np.int64)
+    sister = np.empty(2 * edges, np.int64)
     for e in range(edges):
-        u, v = first[e], second[e]
-        a, b = fill[u], fill[v]
-        fill[u] += 1
-        fill[v] += 1
-        head[a], capacity[a], sister[a] = v, forward[e], b
-        head[b], capacity[b], sister[b] = u, backward[e], a
+        a, b = fill[first[e]], fill[second[e]]
+        fill[first[e]] += 1
+        fill[second[e]] += 1
+        head[a], capacity[a], sister[a] = second[e], forward[e], b
+        head[b], capacity[b], sister[b] = first[e], backward[e], a
     return start, head, capacity, sister
 
 
@@ -90,35 +81,17 @@ def _solve(terminal, first, second, forward, backward):
     start, head, rcap, sister = _arcs(n, first, second, forward, backward)
     residual = terminal.copy()
     tree = np.zeros(n, np.int8)  # 0 free, 1 the source's tree, 2 the sink's
-    parent = np.full(n, _NONE, first.dtype)  # the arc from a node to its parent
+    parent = np.full(n, _NONE, np.int64)  # the arc from a node to its parent
     active = np.zeros(n, np.bool_)
-    ring = n + 1
-    queue = np.empty(ring, first.dtype)  # FIFO of active nodes, each at most once
+    queue = np.empty(n + 1, np.int64)  # FIFO of active nodes, each at most once
     q_head, q_tail = 0, 0
-    # FIFO of orphans, each at most once (marked _ORPHAN while queued), as in
-    # Boykov and Kolmogorov's code: children orphaned by an adoption go last.
-    orphans = np.empty(ring, first.dtype)
+    orphans = np.empty(n, np.int64)
     # Boykov and Kolmogorov's distance heuristic: a node's distance to its terminal,
     # valid when its stamp is the current augmentation's, so that an orphan's search
     # for a parent rooted at a terminal stops early and prefers short paths.
     stamp = np.zeros(n, np.int64)
     distance = np.ones(n, np.int64)
     clock = 0
-    # Paths source -> i -> j -> sink over one arc first, pushed without trees: most of a
-    # fusion's augmentations, which through the trees would each orphan a node.
-    for i in range(n):
-        if residual[i] <= 0:
-            continue
-        for a in range(start[i], start[i + 1]):
-            j = head[a]
-            if residual[j] < 0 and rcap[a] > 0:
-                push = min(residual[i], rcap[a], -residual[j])
-                residual[i] -= push
-                residual[j] += push
-                rcap[a] -= push
-                rcap[sister[a]] += push
-                if residual[i] == 0:
-                    break
     for i in range(n):
         if residual[i] != 0:
             tree[i] = 1 if residual[i] > 0 else 2
@@ -133,7 +106,7 @@ def _solve(terminal, first, second, forward, backward):
             current = -1
             while q_head != q_tail:
                 i = queue[q_head]
-                q_head = q_head + 1 if q_head + 1 < ring else 0
+                q_head = (q_head + 1) % (n + 1)
                 active[i] = False
                 if tree[i] != 0:
                     current = i
@@ -145,7 +118,7 @@ def _solve(terminal, first, second, forward, backward):
         middle = -1
         for a in range(start[i], start[i + 1]):
             j = head[a]
-            if rcap[a if side == 1 else sister[a]] <= 0:
+            if rcap[a if side == 1 else sister[a]] <= 0 or tree[j] == side:
                 continue
             if tree[j] == 0:
                 tree[j] = side
@@ -155,16 +128,10 @@ def _solve(terminal, first, second, forward, backward):
                 if not active[j]:
                     active[j] = True
                     queue[q_tail] = j
-                    q_tail = q_tail + 1 if q_tail + 1 < ring else 0
-            elif tree[j] != side:
+                    q_tail = (q_tail + 1) % (n + 1)
+            else:
                 middle = a if side == 1 else sister[a]
                 break
-            elif stamp[j] <= stamp[i] and distance[j] > distance[i]:
-                # Boykov and Kolmogorov's heuristic: j's path to the terminal through i
-                # is shorter than its own.
-                parent[j] = sister[a]
-                stamp[j] = stamp[i]
-                distance[j] = distance[i] + 1
         if middle < 0:
             current = -1
             continue
@@ -184,7 +151,7 @@ def _solve(terminal, first, second, forward, backward):
         rcap[middle] -= bottleneck
         rcap[sister[middle]] += bottleneck
         clock += 1
-        o_head, o_tail = 0, 0
+        count = 0
         v = s
         while parent[v] != _TERMINAL:
             a = parent[v]
@@ -192,14 +159,14 @@ def _solve(terminal, first, second, forward, backward):
             rcap[a] += bottleneck
             if rcap[sister[a]] == 0:
                 parent[v] = _ORPHAN
-                orphans[o_tail] = v
-                o_tail += 1
+                orphans[count] = v
+                count += 1
             v = head[a]
         residual[v] -= bottleneck
         if residual[v] == 0:
             parent[v] = _ORPHAN
-            orphans[o_tail] = v
-            o_tail += 1
+            orphans[count] = v
+            count += 1
         v = t
         while parent[v] != _TERMINAL:
             a = parent[v]
@@ -207,19 +174,19 @@ def _solve(terminal, first, second, forward, backward):
             rcap[sister[a]] += bottleneck
             if rcap[a] == 0:
                 parent[v] = _ORPHAN
-                orphans[o_tail] = v
-                o_tail += 1
+                orphans[count] = v
+                count += 1
             v = head[a]
         residual[v] += bottleneck
         if residual[v] == 0:
             parent[v] = _ORPHAN
-            orphans[o_tail] = v
-            o_tail += 1
+            orphans[count] = v
+            count += 1
         # Adoption: each orphan takes a neighbour of its tree still rooted at a terminal
         # as its parent, or leaves the tree and orphans its children.
-        while o_head != o_tail:
-            o = orphans[o_head]
-            o_head = o_head + 1 if o_head + 1 < ring else 0
+        while count > 0:
+            count -= 1
+            o = orphans[count]
             side = tree[o]
             best, best_distance = -1, np.int64(n + 2)
             for a in range(start[o], start[o + 1]):
@@ -232,9 +199,6 @@ def _solve(terminal, first, second, forward, backward):
                         d += distance[u]
                         break
                     d += 1
-                    if d >= best_distance:  # no shorter than the best: not worth the rest
-                        d = -1
-                        break
                     if parent[u] < 0:
                         if parent[u] != _TERMINAL:
                             d = -1
@@ -262,11 +226,11 @@ def _solve(terminal, first, second, forward, backward):
                 if rcap[sister[a] if side == 1 else a] > 0 and not active[j]:
                     active[j] = True
                     queue[q_tail] = j
-                    q_tail = q_tail + 1 if q_tail + 1 < ring else 0
+                    q_tail = (q_tail + 1) % (n + 1)
                 if parent[j] >= 0 and head[parent[j]] == o:
                     parent[j] = _ORPHAN
-                    orphans[o_tail] = j
-                    o_tail = o_tail + 1 if o_tail + 1 < ring else 0
+                    orphans[count] = j
+                    count += 1
             tree[o] = 0
             parent[o] = _NONE
     return tree == 1
