@@ -108,8 +108,8 @@ def test_asymmetric_grids_match_scipy(seed):
 
 
 def test_capacities_beyond_32_bits_give_the_same_cut():
-    # Scaling every capacity scales every cut: the same minimal cut, here computed with
-    # 64-bit capacities (their sum is above 2^31) against 32-bit ones and scipy's.
+    # Scaling every capacity scales every cut: the same minimal cut with capacities whose
+    # sum is above 2^31 (where 32-bit residuals would overflow) as unscaled and as scipy's.
     rng = np.random.default_rng(7)
     first, second = _grid(30, 40)
     forward, backward = rng.integers(0, 1000, (2, first.size))
