@@ -175,8 +175,8 @@ class Adam:
     620 x 413 image, paid again by every CLI run and host session. The fused kernel is
     torch's own (``torch._fused_adam_``, which ``torch.optim.Adam`` calls with
     ``fused=True``): a step of the whole network's 365,000 parameters took 2.3 ms with the
-    seven elementwise passes of the unfused update and 0.65 ms fused, about 0.6 s of a
-    fit's 200 steps on the benchmark machine.
+    seven elementwise passes of the unfused update and 0.65 ms fused; within a fit of the
+    speed benchmark's 620 x 413 scene, its 200 steps took 0.17 s of CPU instead of 0.49 s.
 
     Parameters
     ----------
