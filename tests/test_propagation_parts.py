@@ -234,3 +234,20 @@ def test_adam_steps_as_torch_optim_adam(fused, tolerance):
     for p, q in zip(ours.parameters(), theirs.parameters(), strict=True):
         torch.testing.assert_close(p, q, rtol=tolerance, atol=tolerance / 10)
     assert float((ours(x) ** 2).sum().detach()) < 0.5 * start
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5])
+def test_label_sums_and_most_probable_labels_are_numpys(k):
+    # The fusion's and predict()'s plane-by-plane forms of sum and argmax over the labels
+    # give numpy's numbers exactly, ties included (argmax takes the first).
+    from patina.propagation.graphcut import _label_sum
+    from patina.propagation.propagator import _most_probable
+
+    rng = np.random.default_rng(k)
+    z = (rng.integers(0, 4, (60, 70, k)) / 3).astype(np.float32)  # many ties
+    np.testing.assert_array_equal(_most_probable(z), np.argmax(z, axis=2))
+    assert _most_probable(z).dtype == np.int32
+    values = rng.random((60, 70, k)) ** 3
+    np.testing.assert_array_equal(_label_sum(values), values.sum(axis=2))
+    np.testing.assert_array_equal(_label_sum(values.reshape(-1, k)),
+                                  values.reshape(-1, k).sum(axis=1))

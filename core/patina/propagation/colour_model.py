@@ -31,7 +31,7 @@ import numpy as np
 from scipy.special import logsumexp
 
 from ..progress import Progress, subrange
-from .graphcut import _FLOOR, Fusion
+from .graphcut import _FLOOR, Fusion, _label_sum
 
 __all__ = ["Palette", "colour_costs", "fuse_with_colour"]
 
@@ -194,7 +194,7 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
             break  # a label the cut removed everywhere has no colours to fit
         data = network_weight * network + colour_costs(palette, labels, k, rng=rng)
         maps = np.exp(-(data - _row_min(data)))
-        maps /= maps.sum(axis=1, keepdims=True)
+        maps /= _label_sum(maps)[:, None]
         fusion = fuse(maps.reshape(probabilities.shape), previous=fusion,
                       progress=subrange(progress, step / steps, (step + 1) / steps))
     return fusion

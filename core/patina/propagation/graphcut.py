@@ -355,5 +355,15 @@ def soft_masks(image: np.ndarray, labels: np.ndarray, n_labels: int, *, radius: 
     # (1 minus the others) filters to 1 minus the others' results: one filter fewer.
     maps[:, :, -1] = 1.0 - maps[:, :, :-1].sum(axis=2)
     maps = np.clip(maps, 0.0, 1.0)
-    return maps / np.maximum(maps.sum(axis=2, keepdims=True), 1e-6)
+    return maps / np.maximum(_label_sum(maps)[..., None], 1e-6)
+
+
+def _label_sum(values: np.ndarray) -> np.ndarray:
+    """``values.sum(axis=-1)`` over a few labels, as a sum of the K planes in label order.
+
+    numpy adds fewer than 8 values along an axis in that order too, so the numbers are
+    the same (checked for K = 2..7), but its reduction along a short last axis took
+    3.5 ms on a 620 x 413 image against 0.2 ms for the planes' sum, on every fusion.
+    """
+    return functools.reduce(np.add, [values[..., k] for k in range(values.shape[-1])])
 

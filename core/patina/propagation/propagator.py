@@ -503,7 +503,7 @@ class Propagator:
             z[strokes >= 0] = np.eye(k, dtype=z.dtype)[strokes[strokes >= 0]]
             z = self._smooth(z, subrange(progress, 0.4, 1.0))
         report(progress, 1.0, "done")
-        return Segmentation(z.astype(np.float32), np.argmax(z, axis=2).astype(np.int32),
+        return Segmentation(z.astype(np.float32), _most_probable(z),
                             self.scribbles.colors.copy(),
                             None if self.alpha is None else self.alpha.copy(), self.seed)
 
@@ -514,6 +514,19 @@ class Propagator:
         u = self.smoother.solve(z[:, :, :-1], progress=progress)
         z = np.clip(np.concatenate([u, 1.0 - u.sum(axis=2, keepdims=True)], axis=2), 0.0, 1.0)
         return z / np.maximum(z.sum(axis=2, keepdims=True), 1e-6)
+
+
+def _most_probable(z: np.ndarray) -> np.ndarray:
+    """``np.argmax(z, axis=2)`` as int32 (the first of equal maxima), by a running maximum
+    over the K maps: the same labels, where numpy's argmax along a short last axis took
+    4 ms on a 620 x 413 image, on every predict()."""
+    labels = np.zeros(z.shape[:2], np.int32)
+    best = z[:, :, 0]
+    for k in range(1, z.shape[2]):
+        higher = z[:, :, k] > best
+        labels[higher] = k
+        best = np.where(higher, z[:, :, k], best)
+    return labels
 
 
 def _matching(colors: np.ndarray, old: np.ndarray) -> list[int | None]:
