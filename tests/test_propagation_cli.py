@@ -100,7 +100,7 @@ def test_bad_command_line_input_exits_2(files, capsys):
 
 def test_demo_panels(demo_panels):
     panels = [p for p in demo_panels if p.command in ("segment", "colorize", "recolor", "tone")]
-    # DeepProp's segmentation, then its peer's (cv2.grabCut) on the same strokes.
+    # DeepProp's segmentation, then its peer (cv2.grabCut) on the same strokes.
     assert [p.command for p in panels] == ["segment", "segment", "colorize", "recolor", "tone"]
     for panel in panels:
         assert panel.result.ndim == 3 and panel.result.shape[2] == 3
