@@ -216,12 +216,14 @@ def test_levin_interpolation_keeps_known_values_and_solvers_agree():
                                atol=1e-5)
 
 
-def test_adam_steps_as_torch_optim_adam():
+@pytest.mark.parametrize(("fused", "tolerance"), [(True, 0.0), (False, 1e-6)])
+def test_adam_steps_as_torch_optim_adam(fused, tolerance):
+    # torch's fused kernel bit for bit; its unfused Adam up to float rounding.
     torch.manual_seed(0)
     ours, theirs = torch.nn.Linear(20, 3), torch.nn.Linear(20, 3)
     theirs.load_state_dict(ours.state_dict())
     ours_opt = Adam(list(ours.parameters()), 1e-2)
-    theirs_opt = torch.optim.Adam(theirs.parameters(), lr=1e-2)
+    theirs_opt = torch.optim.Adam(theirs.parameters(), lr=1e-2, fused=fused)
     x = torch.rand(64, 20)
     start = float((ours(x) ** 2).sum().detach())
     for _ in range(50):
@@ -230,5 +232,22 @@ def test_adam_steps_as_torch_optim_adam():
             (net(x) ** 2).sum().backward()
             optimizer.step()
     for p, q in zip(ours.parameters(), theirs.parameters(), strict=True):
-        torch.testing.assert_close(p, q, rtol=1e-6, atol=1e-7)
+        torch.testing.assert_close(p, q, rtol=tolerance, atol=tolerance / 10)
     assert float((ours(x) ** 2).sum().detach()) < 0.5 * start
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5])
+def test_label_sums_and_most_probable_labels_are_numpys(k):
+    # The fusion's and predict()'s plane-by-plane forms of sum and argmax over the labels
+    # give numpy's numbers exactly, ties included (argmax takes the first).
+    from patina.propagation.graphcut import _label_sum
+    from patina.propagation.propagator import _most_probable
+
+    rng = np.random.default_rng(k)
+    z = (rng.integers(0, 4, (60, 70, k)) / 3).astype(np.float32)  # many ties
+    np.testing.assert_array_equal(_most_probable(z), np.argmax(z, axis=2))
+    assert _most_probable(z).dtype == np.int32
+    values = rng.random((60, 70, k)) ** 3
+    np.testing.assert_array_equal(_label_sum(values), values.sum(axis=2))
+    np.testing.assert_array_equal(_label_sum(values.reshape(-1, k)),
+                                  values.reshape(-1, k).sum(axis=1))

@@ -156,7 +156,7 @@ class Propagator:
         "auto" (CUDA when torch sees it, else CPU), "cpu", "cuda", ...
     superpixel_fraction : float or None
         Superpixels per pixel for the estimation (§6.3.1) and the fusion's first
-        cut (at most 6,000; above ``fusion_pixels`` SLIC runs on the fusion's
+        cut (at most 4,000; above ``fusion_pixels`` SLIC runs on the fusion's
         grid); None evaluates every pixel.
     lam : float
         lambda of the post-processing (Eq. 6.15).
@@ -179,7 +179,11 @@ class Propagator:
         The weight of the network's -ln p against the colour models' term.
     fusion_pixels : int
         Larger images are fused at a reduced size (area-averaged maps, the
-        labels scaled back and the soft masks made at full size).
+        labels scaled back and the soft masks made at full size). 400,000 is
+        above every GrabCut image (640 x 480 at most), whose results it leaves
+        as they were; on those images upscaled 2.6 times (10 of them), 400,000
+        scored as 600,000 (F1 0.790 and 0.780, 4,000 superpixels) with predict()
+        taking a third less time.
     learning : LearningOptions, optional
         Algorithm 2's parameters; keyword overrides of its fields are accepted too.
     sigma_c, sigma_s : float
@@ -195,7 +199,7 @@ class Propagator:
                  device: str = "auto", superpixel_fraction: float | None = 0.01,
                  lam: float = 5.0, postprocess: bool = True, refine: bool = True,
                  smoothness: float = 40.0, colour_iterations: int = 2,
-                 network_weight: float = 0.3, fusion_pixels: int = 600_000,
+                 network_weight: float = 0.3, fusion_pixels: int = 400_000,
                  learning: LearningOptions | None = None, sigma_c: float = 5.0,
                  sigma_s: float = 1.0, **learning_options):
         # Measured peak of segment() at its defaults: about 1.5 kB per pixel (features,
@@ -513,7 +517,7 @@ class Propagator:
             z[strokes >= 0] = np.eye(k, dtype=z.dtype)[strokes[strokes >= 0]]
             z = self._smooth(z, subrange(progress, 0.4, 1.0))
         report(progress, 1.0, "done")
-        return Segmentation(z.astype(np.float32), np.argmax(z, axis=2).astype(np.int32),
+        return Segmentation(z.astype(np.float32), _most_probable(z),
                             self.scribbles.colors.copy(),
                             None if self.alpha is None else self.alpha.copy(), self.seed)
 
@@ -524,6 +528,19 @@ class Propagator:
         u = self.smoother.solve(z[:, :, :-1], progress=progress)
         z = np.clip(np.concatenate([u, 1.0 - u.sum(axis=2, keepdims=True)], axis=2), 0.0, 1.0)
         return z / np.maximum(z.sum(axis=2, keepdims=True), 1e-6)
+
+
+def _most_probable(z: np.ndarray) -> np.ndarray:
+    """``np.argmax(z, axis=2)`` as int32 (the first of equal maxima), by a running maximum
+    over the K maps: the same labels, where numpy's argmax along a short last axis took
+    4 ms on a 620 x 413 image, on every predict()."""
+    labels = np.zeros(z.shape[:2], np.int32)
+    best = z[:, :, 0]
+    for k in range(1, z.shape[2]):
+        higher = z[:, :, k] > best
+        labels[higher] = k
+        best = np.where(higher, z[:, :, k], best)
+    return labels
 
 
 def _matching(colors: np.ndarray, old: np.ndarray) -> list[int | None]:
