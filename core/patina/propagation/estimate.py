@@ -15,6 +15,7 @@ import torch
 from numba import njit
 
 from ..progress import Progress, report
+from .features import extract
 from .network import one_thread
 
 __all__ = ["estimate", "network_estimator", "superpixel_centres", "superpixels"]
@@ -148,10 +149,8 @@ def network_estimator(net: torch.nn.Module, features, cache=None) -> Estimator:
             with torch.no_grad(), one_thread(features.device):
                 return torch.softmax(net.head(*cache(index)), dim=1).cpu().numpy()
         parts = []
-        with torch.no_grad(), one_thread(features.device):
-            for start in range(0, len(index), 256):  # FeatureCache's chunk, for the same reason
-                part = index[start:start + 256]
-                extracted = net.extract(features.patches(part), features.coords(part))
+        for extracted in extract(net, features, index):
+            with torch.no_grad(), one_thread(features.device):
                 parts.append(torch.softmax(net.head(*extracted), dim=1).cpu().numpy())
         return np.concatenate(parts) if parts else np.zeros((0, net.n_labels), np.float32)
 

@@ -7,7 +7,11 @@ import torch
 
 from .network import PATCH, one_thread
 
-__all__ = ["FeatureCache", "FeatureImage"]
+__all__ = ["FeatureCache", "FeatureImage", "extract"]
+
+# Pixels per forward pass: 256 ran a fifth to a third faster on a CPU than 8192, whose first
+# convolution's output, 340 MB, left the caches (the same values).
+CHUNK = 256
 
 
 class FeatureImage:
@@ -53,6 +57,20 @@ class FeatureImage:
         return torch.stack([x, y], dim=1)
 
 
+def extract(net, features: FeatureImage, index: np.ndarray, chunk: int = CHUNK):
+    """The feature extractors' outputs (f_v, f_s) at ``index``, one chunk of pixels at a time.
+
+    A generator of pairs of (n, 256) tensors, n <= ``chunk``, in the order of
+    ``index``; gradients off and one torch thread while each is computed (on 2
+    busy cores two threads made the gathers 10 to 60 times slower).
+    """
+    for start in range(0, len(index), chunk):
+        part = index[start:start + chunk]
+        with torch.no_grad(), one_thread(features.device):
+            extracted = net.extract(features.patches(part), features.coords(part))
+        yield extracted
+
+
 class FeatureCache:
     """The feature extractors' outputs f_v, f_s (Eqs. 6.2, 6.4) at pixels, each computed once.
 
@@ -65,11 +83,10 @@ class FeatureCache:
     net : DeepPropNet
     features : FeatureImage
     chunk : int
-        Pixels per forward pass (256 ran a fifth to a third faster on a CPU than 8192,
-        whose first convolution's output, 340 MB, left the caches; the same values).
+        Pixels per forward pass (:func:`extract`).
     """
 
-    def __init__(self, net, features: FeatureImage, chunk: int = 256):
+    def __init__(self, net, features: FeatureImage, chunk: int = CHUNK):
         self.net = net
         self.features = features
         self.chunk = chunk
@@ -109,14 +126,7 @@ class FeatureCache:
     def _add(self, new: np.ndarray) -> None:
         if not len(new):
             return
-        parts_v, parts_s = [], []
-        with torch.no_grad(), one_thread(self.features.device):
-            for start in range(0, len(new), self.chunk):
-                part = new[start:start + self.chunk]
-                f_v, f_s = self.net.extract(self.features.patches(part),
-                                            self.features.coords(part))
-                parts_v.append(f_v)
-                parts_s.append(f_s)
+        parts_v, parts_s = zip(*extract(self.net, self.features, new, self.chunk), strict=True)
         self._block[new] = len(self._blocks)
         self._row[new] = np.arange(len(new))
         self._blocks.append((torch.cat(parts_v) if len(parts_v) > 1 else parts_v[0],

@@ -353,7 +353,7 @@ def soft_masks(image: np.ndarray, labels: np.ndarray, n_labels: int, *, radius: 
                                                   radius, eps)
     # The filter is linear in its input and keeps constants, so the last one-hot map
     # (1 minus the others) filters to 1 minus the others' results: one filter fewer.
-    maps[:, :, -1] = 1.0 - maps[:, :, :-1].sum(axis=2)
+    maps[:, :, -1] = 1.0 - _label_sum(maps[:, :, :-1])
     maps = np.clip(maps, 0.0, 1.0)
     return maps / np.maximum(_label_sum(maps)[..., None], 1e-6)
 
