@@ -183,6 +183,22 @@ def state(image):
             "selection": raw(image.get_selection())}
 
 
+def layer_ids(image):
+    """The ids of the image's layers, top first (no pixels read)."""
+    return [la.get_id() for la in image.get_layers()]
+
+
+def restored(image, ids, before, read=state):
+    """Whether ``image`` is back to ``before`` (what ``read`` gave) with layers ``ids``, asked
+    while an undo may be running.
+
+    Pixels are read only once the layers are ``ids`` again: a layer that the undo takes away
+    between listing the layers and reading them is invalid for a plug-in (its buffer is
+    None), which would end the batch code before it reports.
+    """
+    return layer_ids(image) == ids and read(image) == before
+
+
 def color(rgb):
     """A Gegl.Color from sRGB-encoded RGB in [0, 1]."""
     value = Gegl.Color.new("black")

@@ -32,21 +32,21 @@ def undo_case(out_path, ready_path):
     image.select_rectangle(Gimp.ChannelOps.REPLACE, 6, 4, 20, 10)
     Gimp.Display.new(image)
     Gimp.displays_flush()
-    before = cases.state(image)
+    before, ids = cases.state(image), cases.layer_ids(image)
     status, message, _ = cases.run("patina-segment", image, layer, method="ip", select_label=1,
                                    seed=cases.SEED)
     after = cases.state(image)
     Gimp.displays_flush()
     with open(ready_path, "w") as f:
         f.write("ready")
-    _wait_for(lambda: cases.state(image) == before, 60)  # the driver presses Ctrl+Z once
-    final = cases.state(image)
+    # The driver presses Ctrl+Z once, at a moment this code cannot know.
+    back = _wait_for(lambda: cases.restored(image, ids, before), 60)
     report = {"status": status, "message": message,
               "changed_by_run": after != before,
               "layers_after_run": [name for name, _ in after["layers"]],
               "selection_changed_by_run": after["selection"] != before["selection"],
-              "restored_by_one_undo": final == before,
-              "layers_after_undo": [name for name, _ in final["layers"]]}
+              "restored_by_one_undo": back,
+              "layers_after_undo": [la.get_name() for la in image.get_layers()]}
     with open(out_path, "w") as f:
         json.dump(report, f)
 

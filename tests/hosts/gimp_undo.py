@@ -72,7 +72,7 @@ def undo_cases(out_path, ready, undone):
         image, layer, procedure, params = build()
         display = Gimp.Display.new(image)
         Gimp.displays_flush()
-        before = state(image)
+        before, ids = state(image), cases.layer_ids(image)
         status, message, _ = cases.run(procedure, image, layer, **params)
         after = state(image)
         Gimp.displays_flush()
@@ -80,15 +80,14 @@ def undo_cases(out_path, ready, undone):
             f.write("ready")
         seen = _wait_for(f"{undone}-{i}", 60)
         end = time.time() + 30  # the driver has pressed Ctrl+Z once: until GIMP has undone it
-        while state(image) != before and time.time() < end:
+        while not (back := cases.restored(image, ids, before, state)) and time.time() < end:
             time.sleep(0.2)
-        final = state(image)
         report.append({
             "procedure": procedure, "status": status, "message": message, "flag_seen": seen,
             "layers_added": len(after["layers"]) - len(before["layers"]),
             "parasites_added": sorted(set(after["parasites"]) - set(before["parasites"])),
-            "restored_by_one_undo": final == before,
-            "layers_after_undo": [name for name, _ in final["layers"]]})
+            "restored_by_one_undo": back,
+            "layers_after_undo": [la.get_name() for la in image.get_layers()]})
         display.delete()  # the next image's display is the only one: Edit > Undo is its
         image.delete()
         Gimp.displays_flush()

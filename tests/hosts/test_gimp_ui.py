@@ -11,7 +11,7 @@ import time
 
 import pytest
 from root import Root, build
-from ui import gimp_ui, poll
+from ui import GIMP_LOG, gimp_ui, poll
 
 GO = "/tmp/patina-ui-go"  # tells cancel_case to start the run
 
@@ -30,7 +30,8 @@ def test_one_undo_step_takes_back_layer_and_selection(root):
     code = f"import gimp_ui; gimp_ui.undo_case('{out}', '{ready}')"
     with gimp_ui(root, code, ready) as display:
         display.key(display.window(), "ctrl+z")  # once: GIMP's Edit > Undo shortcut
-        assert poll(root.host_path(out).exists, 90), "no report from GIMP"
+        assert poll(root.host_path(out).exists, 90), \
+            "no report from GIMP:\n" + root.host_path(GIMP_LOG).read_text(errors="replace")[-4000:]
     report = json.loads(root.host_path(out).read_text())
     assert report["status"] == "success", report["message"]
     assert report["changed_by_run"] and report["selection_changed_by_run"]

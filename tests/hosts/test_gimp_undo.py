@@ -6,7 +6,7 @@ import json
 
 import pytest
 from root import Root, build
-from ui import gimp_ui, poll
+from ui import GIMP_LOG, gimp_ui, poll
 
 OUT = "/tmp/patina-undo.json"
 READY, UNDONE = "/tmp/patina-undo-ready", "/tmp/patina-undo-undone"
@@ -32,7 +32,8 @@ def report(request):
                     display.settled()  # the display has drawn the new layers
                     display.key(display.window(), "ctrl+z")  # once: Edit > Undo's shortcut
                     root.host_path(f"{UNDONE}-{i}").write_text("done")
-                poll(out.exists, 60, every=0.5)
+                assert poll(out.exists, 60, every=0.5), "no report from GIMP:\n" + \
+                    root.host_path(GIMP_LOG).read_text(errors="replace")[-4000:]
             yield {"mode": request.param, "cases": json.loads(out.read_text())}
         finally:
             root.set_in_process(True)
