@@ -108,15 +108,19 @@ def robot_scribbles(trimap: np.ndarray, seed: int = 0, *, foreground: int = 1,
     return out
 
 
-def _grabcut_items(data: Path, limit: int | None, scribbles: str = "set1"):
-    """(name, image, stroke labels, trimap) of the GrabCut images, with ``scribbles_set1``'s
-    strokes or (``scribbles="robot"``) :func:`robot_scribbles`' with seed 0."""
+def _grabcut_items(data: Path, limit: int | None, scribbles: str = "set1",
+                   only: set[str] | None = None):
+    """(name, image, stroke labels, trimap) of the GrabCut images (those named in ``only``,
+    when given), with ``scribbles_set1``'s strokes or (``scribbles="robot"``)
+    :func:`robot_scribbles`' with seed 0."""
     from PIL import Image
 
     root = data / "grabcut"
     names = sorted(Path(p).name[: -len("-anno.png")]
                    for p in glob.glob(str(root / "scribbles_set1" / "*-anno.png")))
     for name in names[:limit]:
+        if only is not None and name not in only:
+            continue
         stem = "124080" if name == "124084" else name  # the one name that differs (README)
         image = load(glob.glob(str(root / "images" / f"{stem}.*"))[0])[:, :, :3]
         anno = np.asarray(Image.open(root / "scribbles_set1" / f"{name}-anno.png"))
