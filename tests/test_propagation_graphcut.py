@@ -1,5 +1,6 @@
 """The graph-cut fusion: exact on two labels, expansion moves on more, edges followed."""
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -145,3 +146,8 @@ def test_fusion_reuses_its_last_result_away_from_an_edit():
     far = np.ones((60, 90), bool)
     far[10:50, 45:90] = False
     np.testing.assert_array_equal(reused.labels[far], first.labels[far])
+    # The band's max-flow started from the first cut's flow: the labels of a start from zero.
+    assert first.flow is not None and np.any(first.flow != 0)
+    cold = fuse_labels(probabilities, edited, graph, smoothness=10.0, segments=segments,
+                       previous=dataclasses.replace(first, flow=None))
+    np.testing.assert_array_equal(reused.labels, cold.labels)

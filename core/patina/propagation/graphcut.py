@@ -115,14 +115,18 @@ def _shifts(h: int, w: int):
 
 
 def _min_cut(cost0: np.ndarray, cost1: np.ndarray, first: np.ndarray, second: np.ndarray,
-             pair01: np.ndarray, pair10: np.ndarray) -> np.ndarray:
+             pair01: np.ndarray, pair10: np.ndarray,
+             flow: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """argmin over x in {0, 1}^n of sum_i cost_{x_i}(i) + sum_e pair01_e [x_first = 0, x_second = 1]
-    + pair10_e [x_first = 1, x_second = 0], as a bool array (True: x = 1).
+    + pair10_e [x_first = 1, x_second = 0], as a bool array (True: x = 1), and the
+    maximum flow that found it (each edge's, first -> second, in nats).
 
     Pair terms must be non-negative (the energy is then submodular); unary
     costs may be any real numbers: only cost1 - cost0 matters. Costs are scaled
     to integers for the max-flow (exact to 1 / 100 of a nat on images up to
-    about 2 Mpx, coarser beyond: their total stays below _MAX_CAPACITY).
+    about 2 Mpx, coarser beyond: their total stays below _MAX_CAPACITY). ``flow``, an
+    earlier cut's on the same edges (in nats), is where the max-flow starts: the
+    same minimiser (:func:`.maxflow.source_side`), fewer augmenting paths.
     """
     diff = cost1 - cost0
     total = float(np.abs(diff).sum() + pair01.sum() + pair10.sum()) or 1.0
@@ -130,7 +134,9 @@ def _min_cut(cost0: np.ndarray, cost1: np.ndarray, first: np.ndarray, second: np
     terminal = np.round(diff * scale).astype(np.int64)  # from the source where x = 1 is cut
     forward = np.round(pair01 * scale).astype(np.int64)  # first -> second: cut at (0, 1)
     backward = np.round(pair10 * scale).astype(np.int64)
-    return ~source_side(terminal, first, second, forward, backward)  # the source's side is x = 0
+    cut = source_side(terminal, first, second, forward, backward,
+                      flow=None if flow is None else np.round(flow * scale))
+    return ~cut.side, cut.flow / scale  # the source's side is x = 0
 
 
 @dataclass(frozen=True)
@@ -150,6 +156,10 @@ class Fusion:
     edges : tuple or None
         The superpixel graph's structure (pixel edges between two superpixels,
         their superpixel pair and the pairs' endpoints), built once per image.
+    flow : (E,) ndarray of float64 or None
+        The maximum flow of the last two-label cut in a boundary band on each
+        pixel edge (``graph.first`` -> ``graph.second``, in nats; an earlier
+        cut's off that band), where the next fusion's band cut starts.
     """
 
     labels: np.ndarray
@@ -157,6 +167,7 @@ class Fusion:
     strokes: np.ndarray
     coarse: np.ndarray | None = None
     edges: tuple | None = None
+    flow: np.ndarray | None = None
 
 
 def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGraph, *,
@@ -192,7 +203,8 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
         update's): the pixel cut then runs only within two band widths of the
         superpixels whose label or strokes changed; elsewhere the previous
         pixel labels stay (their band's data terms moved, but not enough to
-        change a superpixel's label).
+        change a superpixel's label). With two labels the pixel cut's max-flow
+        starts from the previous one's flow (the same labels as from zero).
     sweeps : int
         Alpha-expansion sweeps over the labels (K > 2 only).
 
@@ -228,12 +240,23 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
         near = _dilate(changed[seg], (h, w), 2 * radius)
         labels = np.where(near, labels, previous.labels.ravel())
         inside &= near
+    flow = previous.flow if reuse else None
     if inside.any():
-        labels[inside] = _potts(*_restrict(cost, graph, smoothness, labels, inside),
-                                labels[inside],
-                                sweeps)
+        sub, first, second, pair, both = _restrict(cost, graph, smoothness, labels, inside)
+        if k == 2:
+            # The last cut's flow on these edges is a flow of this graph too (only the data
+            # terms moved): from it, the max-flow finds the same cut in about half the time
+            # (an update's cuts and each colour iteration's, benchmarks' speed).
+            x, band_flow = _min_cut(sub[:, 0], sub[:, 1], first, second, pair, pair,
+                                    None if flow is None else flow[both])
+            flow = np.zeros(len(graph.first)) if flow is None else flow.copy()
+            flow[both] = band_flow
+            labels[inside] = x
+        else:
+            labels[inside] = _potts(sub, first, second, pair, labels[inside], sweeps)
     report(progress, 1.0, "graph cut in the boundary band")
-    return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes, coarse, edges)
+    return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes, coarse, edges,
+                  flow)
 
 
 def _superpixel_edges(graph: PixelGraph, seg: np.ndarray, count: int) -> tuple:
@@ -275,11 +298,12 @@ def _band(labels: np.ndarray, seg: np.ndarray, strokes: np.ndarray, graph: Pixel
 
 
 def _restrict(cost: np.ndarray, graph: PixelGraph, smoothness: float, labels: np.ndarray,
-              inside: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+              inside: np.ndarray) -> tuple[np.ndarray, ...]:
     """The energy over the pixels ``inside`` with the others held at ``labels``.
 
     An edge from a free pixel to a held one becomes a data term of the free
-    pixel: pair [f_i != held label].
+    pixel: pair [f_i != held label]. The last array returned is the kept edges'
+    indices in ``graph``.
     """
     k = cost.shape[1]
     local = np.full(labels.size, -1, dtype=np.int64)
@@ -294,7 +318,7 @@ def _restrict(cost: np.ndarray, graph: PixelGraph, smoothness: float, labels: np
         sub -= np.bincount(node * k + labels[held[edge]], weight, len(sub) * k).reshape(-1, k)
     both = np.flatnonzero(a_in & b_in)
     return (sub, local[graph.first[both]], local[graph.second[both]],
-            smoothness * graph.weight[both])
+            smoothness * graph.weight[both], both)
 
 
 def _potts(cost: np.ndarray, first: np.ndarray, second: np.ndarray, pair: np.ndarray,
@@ -306,7 +330,7 @@ def _potts(cost: np.ndarray, first: np.ndarray, second: np.ndarray, pair: np.nda
     """
     k = cost.shape[1]
     if k == 2:
-        return _min_cut(cost[:, 0], cost[:, 1], first, second, pair, pair).astype(np.int64)
+        return _min_cut(cost[:, 0], cost[:, 1], first, second, pair, pair)[0].astype(np.int64)
     labels = np.argmin(cost, axis=1) if labels is None else labels.copy()
     for move in range(sweeps * k):
         labels = _expand(labels, move % k, cost, first, second, pair)
@@ -329,7 +353,7 @@ def _expand(labels: np.ndarray, alpha: int, cost: np.ndarray, i: np.ndarray, j: 
     e10 = pair * (fj != alpha)
     cost0 = cost[np.arange(n), labels]
     cost1 = cost[:, alpha] + np.bincount(i, e10 - e00, n) - np.bincount(j, e10, n)
-    x = _min_cut(cost0, cost1, i, j, e01 + e10 - e00, np.zeros_like(pair))
+    x = _min_cut(cost0, cost1, i, j, e01 + e10 - e00, np.zeros_like(pair))[0]
     return np.where(x, alpha, labels)
 
 

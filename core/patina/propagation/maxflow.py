@@ -11,21 +11,32 @@ kernel.
 
 The cut returned is the minimal one: the nodes reachable from the source in the
 residual graph, which is the same set for every maximum flow, so any exact
-solver gives the same labels on the same integer capacities.
+solver, from any starting flow, gives the same labels on the same integer
+capacities.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
-__all__ = ["source_side"]
+__all__ = ["Cut", "source_side"]
 
 _NONE, _TERMINAL, _ORPHAN = -1, -2, -3  # parent markers; arcs are >= 0
 
 
+class Cut(NamedTuple):
+    """A minimum cut and the maximum flow that found it."""
+
+    side: np.ndarray  #: (n,) bool: the source's side of the minimal minimum cut
+    flow: np.ndarray  #: (E,) int64: each edge's net flow first -> second
+
+
 def source_side(terminal: np.ndarray, first: np.ndarray, second: np.ndarray,
-                forward: np.ndarray, backward: np.ndarray) -> np.ndarray:
+                forward: np.ndarray, backward: np.ndarray, *,
+                flow: np.ndarray | None = None) -> Cut:
     """The source's side of the minimal minimum s-t cut.
 
     Parameters
@@ -37,24 +48,36 @@ def source_side(terminal: np.ndarray, first: np.ndarray, second: np.ndarray,
         The nodes of each edge.
     forward, backward : (E,) ndarray of int
         Non-negative capacities first -> second and second -> first.
+    flow : (E,) ndarray of int, optional
+        A flow to start from: each edge's net flow first -> second (clipped to
+        [-backward, forward]), such as the flow of an earlier cut of a graph with
+        the same edges and other terminal capacities. The flow's excess at each
+        node joins its terminal capacity (a reparametrisation: every cut's cost
+        changes by the same constant), so the cut is the same as from zero, and
+        the augmenting paths left to find are those the change needs (Kohli and
+        Torr's dynamic graph cuts, ICCV 2005).
 
     Returns
     -------
-    (n,) ndarray of bool
-        True for the nodes reachable from the source in the residual graph of a
-        maximum flow.
+    Cut
+        ``side``: True for the nodes reachable from the source in the residual
+        graph of a maximum flow; ``flow``: that flow on the edges.
     """
-    return _solve(np.ascontiguousarray(terminal, dtype=np.int64),
-                  np.ascontiguousarray(first, dtype=np.int64),
-                  np.ascontiguousarray(second, dtype=np.int64),
-                  np.ascontiguousarray(forward, dtype=np.int64),
-                  np.ascontiguousarray(backward, dtype=np.int64))
+    edges = len(first)
+    return Cut(*_solve(np.ascontiguousarray(terminal, dtype=np.int64),
+                       np.ascontiguousarray(first, dtype=np.int64),
+                       np.ascontiguousarray(second, dtype=np.int64),
+                       np.ascontiguousarray(forward, dtype=np.int64),
+                       np.ascontiguousarray(backward, dtype=np.int64),
+                       np.zeros(edges, np.int64) if flow is None
+                       else np.ascontiguousarray(flow, dtype=np.int64)))
 
 
 @njit(cache=True, nogil=True)
 def _arcs(n, first, second, forward, backward):
     """Both directions of every edge, grouped by tail (a counting sort): each node's arcs
-    are start[i]:start[i + 1], with their head, residual capacity and reverse arc."""
+    are start[i]:start[i + 1], with their head, residual capacity and reverse arc; and
+    each edge's arc first -> second."""
     edges = first.size
     start = np.zeros(n + 1, np.int64)
     for e in range(edges):
@@ -66,20 +89,29 @@ def _arcs(n, first, second, forward, backward):
     head = np.empty(2 * edges, np.int64)
     capacity = np.empty(2 * edges, np.int64)
     sister = np.empty(2 * edges, np.int64)
+    at = np.empty(edges, np.int64)
     for e in range(edges):
         a, b = fill[first[e]], fill[second[e]]
+        at[e] = a
         fill[first[e]] += 1
         fill[second[e]] += 1
         head[a], capacity[a], sister[a] = second[e], forward[e], b
         head[b], capacity[b], sister[b] = first[e], backward[e], a
-    return start, head, capacity, sister
+    return start, head, capacity, sister, at
 
 
 @njit(cache=True, nogil=True)
-def _solve(terminal, first, second, forward, backward):
+def _solve(terminal, first, second, forward, backward, flow):
     n = terminal.size
-    start, head, rcap, sister = _arcs(n, first, second, forward, backward)
+    start, head, rcap, sister, at = _arcs(n, first, second, forward, backward)
     residual = terminal.copy()
+    for e in range(first.size):  # the starting flow, its excess added to the terminals
+        f = min(max(flow[e], -backward[e]), forward[e])
+        if f != 0:
+            rcap[at[e]] -= f
+            rcap[sister[at[e]]] += f
+            residual[first[e]] -= f
+            residual[second[e]] += f
     tree = np.zeros(n, np.int8)  # 0 free, 1 the source's tree, 2 the sink's
     parent = np.full(n, _NONE, np.int64)  # the arc from a node to its parent
     active = np.zeros(n, np.bool_)
@@ -233,4 +265,7 @@ def _solve(terminal, first, second, forward, backward):
                     count += 1
             tree[o] = 0
             parent[o] = _NONE
-    return tree == 1
+    out = np.empty(first.size, np.int64)
+    for e in range(first.size):
+        out[e] = forward[e] - rcap[at[e]]
+    return tree == 1, out
