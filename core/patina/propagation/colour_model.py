@@ -31,7 +31,7 @@ import numpy as np
 from scipy.special import logsumexp
 
 from ..progress import Progress, subrange
-from .graphcut import _FLOOR, Fusion, _label_sum
+from .graphcut import _FLOOR, Fusion, _label_sum, data_costs
 
 __all__ = ["Palette", "colour_costs", "fuse_with_colour"]
 
@@ -163,7 +163,7 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
     strokes : (H, W) ndarray of int32
         Stroke labels, -1 off the strokes.
     fuse : callable
-        ``fuse(maps, previous=..., progress=...)`` -> Fusion:
+        ``fuse(maps, cost=..., previous=..., progress=...)`` -> Fusion:
         :func:`.graphcut.fuse_labels` with its graph, strokes and options bound.
     iterations : int
         Colour fits, each followed by a cut; 0 is the network's term alone.
@@ -184,17 +184,22 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
     """
     steps = iterations + 1
     palette = image if isinstance(image, Palette) else Palette.from_image(image)
-    fusion = fuse(probabilities, previous=previous, progress=subrange(progress, 0.0, 1 / steps))
+    network = data_costs(probabilities)
+    fusion = fuse(probabilities, cost=network, previous=previous,
+                  progress=subrange(progress, 0.0, 1 / steps))
     k = probabilities.shape[2]
-    network = -np.log(np.clip(probabilities.reshape(-1, k).astype(np.float64), _FLOOR, 1.0))
     for step in range(1, steps):
         labels = np.where(strokes >= 0, strokes, fusion.labels)
         present = np.bincount(labels.ravel(), minlength=k) > 0
         if not present.all():
             break  # a label the cut removed everywhere has no colours to fit
         data = network_weight * network + colour_costs(palette, labels, k, rng=rng)
-        maps = np.exp(-(data - _row_min(data)))
-        maps /= _label_sum(maps)[:, None]
-        fusion = fuse(maps.reshape(probabilities.shape), previous=fusion,
+        data -= _row_min(data)
+        scaled = np.exp(-data)
+        total = _label_sum(scaled)[:, None]
+        # The maps' data term, -ln(exp(-D) / total) capped as data_costs caps -ln p, from D
+        # itself: a log of one plane instead of one per label, and no clip.
+        cost = np.minimum(data + np.log(total), -np.log(_FLOOR))
+        fusion = fuse((scaled / total).reshape(probabilities.shape), cost=cost, previous=fusion,
                       progress=subrange(progress, step / steps, (step + 1) / steps))
     return fusion

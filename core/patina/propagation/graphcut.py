@@ -29,7 +29,7 @@ import numpy as np
 from ..progress import Progress, report
 from .maxflow import source_side
 
-__all__ = ["Fusion", "PixelGraph", "fuse_labels", "soft_masks"]
+__all__ = ["Fusion", "PixelGraph", "data_costs", "fuse_labels", "soft_masks"]
 
 _DIRECTIONS = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, 2 ** -0.5), (1, -1, 2 ** -0.5))
 _FLOOR = 1e-4  # probabilities are clipped here: a data term of at most 9.2 nats
@@ -170,10 +170,16 @@ class Fusion:
     flow: np.ndarray | None = None
 
 
+def data_costs(probabilities: np.ndarray) -> np.ndarray:
+    """The fusion's data term -ln p, p clipped to [1e-4, 1], as (H W, K) float64."""
+    k = probabilities.shape[-1]
+    return -np.log(np.clip(probabilities.reshape(-1, k).astype(np.float64), _FLOOR, 1.0))
+
+
 def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGraph, *,
                 smoothness: float = 40.0, segments: np.ndarray | None = None,
                 band: float = 0.5, previous: Fusion | None = None, sweeps: int = 2,
-                progress: Progress = None) -> Fusion:
+                cost: np.ndarray | None = None, progress: Progress = None) -> Fusion:
     """Labels minimising the energy in the module's docstring.
 
     Parameters
@@ -207,13 +213,16 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
         starts from the previous one's flow (the same labels as from zero).
     sweeps : int
         Alpha-expansion sweeps over the labels (K > 2 only).
+    cost : (H W, K) ndarray of float64, optional
+        ``data_costs(probabilities)``, where the caller has it (the colour
+        models' fusion): not computed again.
 
     Returns
     -------
     Fusion
     """
     h, w, k = probabilities.shape
-    cost = -np.log(np.clip(probabilities.reshape(-1, k).astype(np.float64), _FLOOR, 1.0))
+    cost = data_costs(probabilities) if cost is None else cost.copy()
     flat = strokes.ravel()
     fixed = flat >= 0
     # A cost above every pixel's possible pairwise total is as good as infinite.
