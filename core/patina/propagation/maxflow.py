@@ -24,7 +24,7 @@ from numba import njit
 
 __all__ = ["Cut", "source_side"]
 
-_NONE, _TERMINAL, _ORPHAN = -1, -2, -3  # parent markers; arcs are >= 0
+_NONE, _TERMINAL, _ORPHAN = -1, -2, -3  # parent markers; nodes are >= 0
 
 
 class Cut(NamedTuple):
@@ -113,7 +113,11 @@ def _solve(terminal, first, second, forward, backward, flow):
             residual[first[e]] -= f
             residual[second[e]] += f
     tree = np.zeros(n, np.int8)  # 0 free, 1 the source's tree, 2 the sink's
-    parent = np.full(n, _NONE, np.int64)  # the arc from a node to its parent
+    # Each tree node's parent (or a marker) and the arc between them oriented as the flow
+    # goes (parent -> node in the source's tree, node -> parent in the sink's): a path is
+    # walked, and its residuals read, without looking arcs' ends and reverses up.
+    up = np.full(n, _NONE, np.int64)
+    arc = np.zeros(n, np.int64)
     active = np.zeros(n, np.bool_)
     queue = np.empty(n + 1, np.int64)  # FIFO of active nodes, each at most once
     q_head, q_tail = 0, 0
@@ -127,7 +131,7 @@ def _solve(terminal, first, second, forward, backward, flow):
     for i in range(n):
         if residual[i] != 0:
             tree[i] = 1 if residual[i] > 0 else 2
-            parent[i] = _TERMINAL
+            up[i] = _TERMINAL
             active[i] = True
             queue[q_tail] = i
             q_tail += 1
@@ -138,7 +142,9 @@ def _solve(terminal, first, second, forward, backward, flow):
             current = -1
             while q_head != q_tail:
                 i = queue[q_head]
-                q_head = (q_head + 1) % (n + 1)
+                q_head += 1
+                if q_head > n:
+                    q_head = 0
                 active[i] = False
                 if tree[i] != 0:
                     current = i
@@ -150,80 +156,71 @@ def _solve(terminal, first, second, forward, backward, flow):
         middle = -1
         for a in range(start[i], start[i + 1]):
             j = head[a]
-            if rcap[a if side == 1 else sister[a]] <= 0 or tree[j] == side:
+            c = a if side == 1 else sister[a]  # the arc in the flow's direction
+            if rcap[c] <= 0 or tree[j] == side:
                 continue
             if tree[j] == 0:
                 tree[j] = side
-                parent[j] = sister[a]
+                up[j] = i
+                arc[j] = c
                 stamp[j] = stamp[i]
                 distance[j] = distance[i] + 1
                 if not active[j]:
                     active[j] = True
                     queue[q_tail] = j
-                    q_tail = (q_tail + 1) % (n + 1)
+                    q_tail += 1
+                    if q_tail > n:
+                        q_tail = 0
             else:
-                middle = a if side == 1 else sister[a]
+                middle = c
                 break
         if middle < 0:
             current = -1
             continue
         # Augmentation along source -> s -> t -> sink, middle being the arc s -> t.
-        s, t = head[sister[middle]], head[middle]
+        s, t = (i, head[middle]) if side == 1 else (head[sister[middle]], i)
         bottleneck = rcap[middle]
         v = s
-        while parent[v] != _TERMINAL:
-            bottleneck = min(bottleneck, rcap[sister[parent[v]]])
-            v = head[parent[v]]
+        while up[v] != _TERMINAL:
+            bottleneck = min(bottleneck, rcap[arc[v]])
+            v = up[v]
         bottleneck = min(bottleneck, residual[v])
         v = t
-        while parent[v] != _TERMINAL:
-            bottleneck = min(bottleneck, rcap[parent[v]])
-            v = head[parent[v]]
+        while up[v] != _TERMINAL:
+            bottleneck = min(bottleneck, rcap[arc[v]])
+            v = up[v]
         bottleneck = min(bottleneck, -residual[v])
         rcap[middle] -= bottleneck
         rcap[sister[middle]] += bottleneck
         clock += 1
         count = 0
-        v = s
-        while parent[v] != _TERMINAL:
-            a = parent[v]
-            rcap[sister[a]] -= bottleneck
-            rcap[a] += bottleneck
-            if rcap[sister[a]] == 0:
-                parent[v] = _ORPHAN
+        for v, sign in ((s, 1), (t, -1)):
+            while up[v] != _TERMINAL:
+                a = arc[v]
+                rcap[a] -= bottleneck
+                rcap[sister[a]] += bottleneck
+                w = up[v]
+                if rcap[a] == 0:
+                    up[v] = _ORPHAN
+                    orphans[count] = v
+                    count += 1
+                v = w
+            residual[v] -= sign * bottleneck
+            if residual[v] == 0:
+                up[v] = _ORPHAN
                 orphans[count] = v
                 count += 1
-            v = head[a]
-        residual[v] -= bottleneck
-        if residual[v] == 0:
-            parent[v] = _ORPHAN
-            orphans[count] = v
-            count += 1
-        v = t
-        while parent[v] != _TERMINAL:
-            a = parent[v]
-            rcap[a] -= bottleneck
-            rcap[sister[a]] += bottleneck
-            if rcap[a] == 0:
-                parent[v] = _ORPHAN
-                orphans[count] = v
-                count += 1
-            v = head[a]
-        residual[v] += bottleneck
-        if residual[v] == 0:
-            parent[v] = _ORPHAN
-            orphans[count] = v
-            count += 1
         # Adoption: each orphan takes a neighbour of its tree still rooted at a terminal
         # as its parent, or leaves the tree and orphans its children.
         while count > 0:
             count -= 1
             o = orphans[count]
             side = tree[o]
-            best, best_distance = -1, np.int64(n + 2)
+            best, best_arc, best_distance = -1, -1, np.int64(n + 2)
             for a in range(start[o], start[o + 1]):
                 j = head[a]
-                if tree[j] != side or rcap[sister[a] if side == 1 else a] <= 0:
+                c = sister[a] if side == 1 else a
+                if tree[j] != side or rcap[c] <= 0:
                     continue
                 u, d = j, 0
                 while True:  # up to a terminal (or an orphan), or a node stamped now
@@ -231,24 +228,25 @@ def _solve(terminal, first, second, forward, backward, flow):
                         d += distance[u]
                         break
                     d += 1
-                    if parent[u] < 0:
-                        if parent[u] != _TERMINAL:
+                    if up[u] < 0:
+                        if up[u] != _TERMINAL:
                             d = -1
                         else:
                             stamp[u], distance[u] = clock, 1
                         break
-                    u = head[parent[u]]
+                    u = up[u]
                 if d < 0:
                     continue
                 if d < best_distance:
-                    best, best_distance = a, d
+                    best, best_arc, best_distance = j, c, d
                 u = j  # stamp the path with its distances
                 while stamp[u] != clock:
                     stamp[u], distance[u] = clock, d
                     d -= 1
-                    u = head[parent[u]]
+                    u = up[u]
             if best >= 0:
-                parent[o] = best
+                up[o] = best
+                arc[o] = best_arc
                 stamp[o], distance[o] = clock, best_distance + 1
                 continue
             for a in range(start[o], start[o + 1]):
@@ -258,13 +256,15 @@ def _solve(terminal, first, second, forward, backward, flow):
                 if rcap[sister[a] if side == 1 else a] > 0 and not active[j]:
                     active[j] = True
                     queue[q_tail] = j
-                    q_tail = (q_tail + 1) % (n + 1)
-                if parent[j] >= 0 and head[parent[j]] == o:
-                    parent[j] = _ORPHAN
+                    q_tail += 1
+                    if q_tail > n:
+                        q_tail = 0
+                if up[j] == o:
+                    up[j] = _ORPHAN
                     orphans[count] = j
                     count += 1
             tree[o] = 0
-            parent[o] = _NONE
+            up[o] = _NONE
     out = np.empty(first.size, np.int64)
     for e in range(first.size):
         out[e] = forward[e] - rcap[at[e]]
