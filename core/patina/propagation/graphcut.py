@@ -224,7 +224,7 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
     h, w, k = probabilities.shape
     cost = data_costs(probabilities) if cost is None else cost.copy()
     flat = strokes.ravel()
-    fixed = flat >= 0
+    fixed = np.flatnonzero(flat >= 0)  # indices: a few thousand of the grid's pixels
     # A cost above every pixel's possible pairwise total is as good as infinite.
     cost[fixed] = (smoothness * graph.degree[fixed, None] + 2 * -np.log(_FLOOR)) * (
         np.arange(k)[None] != flat[fixed, None])
