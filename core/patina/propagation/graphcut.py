@@ -154,8 +154,9 @@ class Fusion:
     coarse : (S,) ndarray of int64 or None
         The superpixels' labels (None without superpixels).
     edges : tuple or None
-        The superpixel graph's structure (pixel edges between two superpixels,
-        their superpixel pair and the pairs' endpoints), built once per image.
+        The superpixel graph's structure (of the pixel edges between two
+        superpixels: each one's superpixel pair, the pairs' endpoints and the
+        edges' weights), built once per image.
     flow : (E,) ndarray of float64 or None
         The maximum flow of the last two-label cut in a boundary band on each
         pixel edge (``graph.first`` -> ``graph.second``, in nats; an earlier
@@ -238,7 +239,7 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
     reuse = previous is not None and previous.coarse is not None and \
         previous.probabilities.shape == probabilities.shape
     edges = previous.edges if reuse else _superpixel_edges(graph, seg, count)
-    coarse = _potts(*_contract(cost, graph, smoothness, seg, count, edges), None, sweeps)
+    coarse = _potts(*_contract(cost, smoothness, seg, count, edges), None, sweeps)
     labels = coarse[seg]
     report(progress, 0.3, "graph cut on superpixels")
     radius = band * np.sqrt(h * w / count)
@@ -269,25 +270,25 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
 
 
 def _superpixel_edges(graph: PixelGraph, seg: np.ndarray, count: int) -> tuple:
-    """The pixel edges between two superpixels, each one's superpixel pair, and the pairs."""
+    """Of the pixel edges between two superpixels: each one's superpixel pair, the pairs'
+    endpoints and the edges' weights."""
     a, b = graph.ends(seg)
     cross = np.flatnonzero(a != b)
     low, high = np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])
     keys, inverse = np.unique(low.astype(np.int64) * count + high, return_inverse=True)
-    return cross, inverse, keys // count, keys % count
+    return inverse, keys // count, keys % count, graph.weight[cross]
 
 
-def _contract(cost: np.ndarray, graph: PixelGraph, smoothness: float, seg: np.ndarray,
-              count: int, edges: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _contract(cost: np.ndarray, smoothness: float, seg: np.ndarray, count: int,
+              edges: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The energy over labelings constant on each superpixel: costs, edges and weights.
 
     Here and in :func:`_restrict` the pairwise weights are made for the edges used only.
     """
     k = cost.shape[1]
     summed = np.stack([np.bincount(seg, cost[:, c], count) for c in range(k)], axis=1)
-    cross, inverse, first, second = edges
-    return summed, first, second, np.bincount(inverse, smoothness * graph.weight[cross],
-                                              len(first))
+    inverse, first, second, weight = edges
+    return summed, first, second, np.bincount(inverse, smoothness * weight, len(first))
 
 
 def _dilate(mask: np.ndarray, shape: tuple[int, int], radius: float) -> np.ndarray:
@@ -315,17 +316,21 @@ def _restrict(cost: np.ndarray, graph: PixelGraph, smoothness: float, labels: np
     indices in ``graph``.
     """
     k = cost.shape[1]
+    nodes = np.flatnonzero(inside)
     local = np.full(labels.size, -1, dtype=np.int64)
-    local[inside] = np.arange(int(inside.sum()))
-    sub = cost[inside].copy()
+    local[nodes] = np.arange(len(nodes))
+    sub = cost[nodes]
     a_in, b_in = graph.ends(inside)
-    # Edge indices, not masks: a band's edges are a few of the grid's, each array read once.
-    for free, held, edge in ((graph.first, graph.second, np.flatnonzero(a_in & ~b_in)),
-                             (graph.second, graph.first, np.flatnonzero(b_in & ~a_in))):
+    # Edge indices, not masks: a band's edges are a few of the grid's, told apart among
+    # those that touch it (the grid's edges are read once).
+    touching = np.flatnonzero(a_in | b_in)
+    a_in, b_in = a_in[touching], b_in[touching]
+    for free, held, edge in ((graph.first, graph.second, touching[a_in & ~b_in]),
+                             (graph.second, graph.first, touching[b_in & ~a_in])):
         node, weight = local[free[edge]], smoothness * graph.weight[edge]
         sub += np.bincount(node, weight, len(sub))[:, None]
         sub -= np.bincount(node * k + labels[held[edge]], weight, len(sub) * k).reshape(-1, k)
-    both = np.flatnonzero(a_in & b_in)
+    both = touching[a_in & b_in]
     return (sub, local[graph.first[both]], local[graph.second[both]],
             smoothness * graph.weight[both], both)
 
