@@ -193,13 +193,18 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
         present = np.bincount(labels.ravel(), minlength=k) > 0
         if not present.all():
             break  # a label the cut removed everywhere has no colours to fit
-        data = network_weight * network + colour_costs(palette, labels, k, rng=rng)
+        # In place where it can be: each (H W, K) array made is a few page faults per row.
+        data = colour_costs(palette, labels, k, rng=rng)
+        data += network_weight * network
         data -= _row_min(data)
-        scaled = np.exp(-data)
-        total = _label_sum(scaled)[:, None]
+        maps = np.negative(data)
+        np.exp(maps, out=maps)
+        total = _label_sum(maps)[:, None]
+        maps /= total
         # The maps' data term, -ln(exp(-D) / total) capped as data_costs caps -ln p, from D
         # itself: a log of one plane instead of one per label, and no clip.
-        cost = np.minimum(data + np.log(total), -np.log(_FLOOR))
-        fusion = fuse((scaled / total).reshape(probabilities.shape), cost=cost, previous=fusion,
+        data += np.log(total)
+        fusion = fuse(maps.reshape(probabilities.shape),
+                      cost=np.minimum(data, -np.log(_FLOOR), out=data), previous=fusion,
                       progress=subrange(progress, step / steps, (step + 1) / steps))
     return fusion
