@@ -157,7 +157,7 @@ class Fusion:
         The superpixel graph's structure (of the pixel edges between two
         superpixels: each one's superpixel pair, the pairs' endpoints and the
         edges' weights), built once per image.
-    flow : (E,) ndarray of float64 or None
+    flow : (E,) ndarray of float32 or None
         The maximum flow of the last two-label cut in a boundary band on each
         pixel edge (``graph.first`` -> ``graph.second``, in nats; an earlier
         cut's off that band), where the next fusion's band cut starts.
@@ -259,7 +259,8 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
             # (an update's cuts and each colour iteration's, benchmarks' speed).
             x, band_flow = _min_cut(sub[:, 0], sub[:, 1], first, second, pair, pair,
                                     None if flow is None else flow[both])
-            flow = np.zeros(len(graph.first)) if flow is None else flow.copy()
+            # float32: a few megabytes per fusion kept, precise enough for a start.
+            flow = np.zeros(len(graph.first), np.float32) if flow is None else flow.copy()
             flow[both] = band_flow
             labels[inside] = x
         else:
