@@ -21,15 +21,19 @@
   originals (PSNR, mean CIEDE2000): DeepProp, IP, SCM and Levin et al. 2004.
 - speed: 620 x 413 with about 7,200 stroke pixels in 20 strokes against
   cv2.grabCut on the same strokes, with the time of each phase; an update
-  after one added stroke (the median of five from the same state); 1800 x
+  after one added stroke (the median of five from the same state), its
+  fusion's steps timed apart (max-flow, colour models, connectivity, soft
+  masks, the rest); 1800 x
   1200 with about 18,000 stroke pixels, with its peak memory.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import glob
+import importlib
 import multiprocessing
 import resource
 import time
@@ -566,6 +570,53 @@ def _colour_model_cost(prop: Propagator) -> dict:
 
 _UPDATE_RUNS = 5
 
+# The fusion's steps timed inside it (the update's row): each function is wrapped where
+# the fusion looks it up, for the duration of the timed runs only.
+_FUSION_STEPS = (("max-flow", "patina.propagation.graphcut", "source_side"),
+                 ("colour models", "patina.propagation.colour_model", "colour_costs"),
+                 ("connectivity", "patina.propagation.propagator", "connect_to_strokes"),
+                 ("soft masks", "patina.propagation.propagator", "soft_masks"))
+
+
+@contextlib.contextmanager
+def _fusion_steps_timed(wall: dict, cpu: dict):
+    """Sum each of :data:`_FUSION_STEPS`' wall and CPU seconds into ``wall`` and ``cpu``."""
+    saved = []
+    for label, module_name, name in _FUSION_STEPS:
+        module = importlib.import_module(module_name)
+        original = getattr(module, name)
+
+        def timed(*args, _original=original, _label=label, **kwargs):
+            start, start_cpu = time.perf_counter(), time.process_time()
+            try:
+                return _original(*args, **kwargs)
+            finally:
+                wall[_label] = wall.get(_label, 0.0) + time.perf_counter() - start
+                cpu[_label] = cpu.get(_label, 0.0) + time.process_time() - start_cpu
+
+        saved.append((module, name, original))
+        setattr(module, name, timed)
+    try:
+        yield
+    finally:
+        for module, name, original in saved:
+            setattr(module, name, original)
+
+
+def _profiled_update(prop: Propagator, strokes: Scribbles, phases: dict, cpu: dict,
+                     steps: dict, steps_cpu: dict):
+    """:func:`_profiled_fit_predict` of an update, with the fusion's steps timed too."""
+    wall, seconds = {}, {}
+    with _fusion_steps_timed(wall, seconds):
+        out = _profiled_fit_predict(prop, strokes, phases, update=True, cpu=cpu)
+    fusion, fusion_cpu = phases["fusion"][-1], cpu["fusion"][-1]
+    wall["rest (data terms, bands, contraction)"] = fusion - sum(wall.values())
+    seconds["rest (data terms, bands, contraction)"] = fusion_cpu - sum(seconds.values())
+    for label in wall:
+        steps.setdefault(label, []).append(wall[label])
+        steps_cpu.setdefault(label, []).append(seconds[label])
+    return out
+
 
 def _load() -> str:
     return "load average " + " ".join(open("/proc/loadavg").read().split()[:3])
@@ -609,8 +660,10 @@ def speed() -> None:
     # time) and its median reported: one timing on the shared cores swung by a fifth.
     up_phases: dict = {}
     up_cpu: dict = {}
-    runs = [_cpu_timed(_profiled_fit_predict, copy.deepcopy(prop), more, up_phases, update=True,
-                       cpu=up_cpu) for _ in range(_UPDATE_RUNS)]
+    steps: dict = {}
+    steps_cpu: dict = {}
+    runs = [_cpu_timed(_profiled_update, copy.deepcopy(prop), more, up_phases, up_cpu, steps,
+                       steps_cpu) for _ in range(_UPDATE_RUNS)]
     t_up, c_up = float(np.median([r[0][1] for r in runs])), float(np.median([r[2] for r in runs]))
     up_phases = {k: [float(np.median(v))] for k, v in up_phases.items()}
     up_cpu = {k: [float(np.median(v))] for k, v in up_cpu.items()}
@@ -625,7 +678,9 @@ def speed() -> None:
              c_default - cpu["fusion"][0] + c_alone - 2 * cpu[again][0]],
             [f"Propagator.update after one added stroke (+ estimate, fusion; median of "
              f"{_UPDATE_RUNS})", t_up, c_up - up_cpu[again][0]],
-            *[[f"  of which {k}", v[0], up_cpu[k][0]] for k, v in up_phases.items()]]
+            *[[f"  of which {k}", v[0], up_cpu[k][0]] for k, v in up_phases.items()],
+            *[[f"    of the fusion: {k}", float(np.median(v)), float(np.median(steps_cpu[k]))]
+              for k, v in steps.items()]]
     print_table(f"Speed, 620 x 413, {np.sum(labels >= 0)} stroke pixels in 20 strokes, 2 labels "
                 "(targets: default <= 1.5x grabCut, update <= 0.3 s; thesis Fig. 6.1: 97.4 s)",
                 ["step", "seconds", "CPU seconds (process)"], rows, ratio_of=1,
