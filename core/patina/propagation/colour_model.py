@@ -193,7 +193,7 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
         present = np.bincount(labels.ravel(), minlength=k) > 0
         if not present.all():
             break  # a label the cut removed everywhere has no colours to fit
-        # In place where it can be: each (H W, K) array made is a few page faults per row.
+        # In place where it can be: each new (H W, K) array pays its page faults.
         data = colour_costs(palette, labels, k, rng=rng)
         data += network_weight * network
         data -= _row_min(data)
