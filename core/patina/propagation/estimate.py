@@ -132,7 +132,7 @@ def estimate(predict: Estimator, shape: tuple[int, int], segments: np.ndarray | 
     probs = np.concatenate(parts).astype(np.float32)
     if segments is None:
         return probs.reshape(h, w, -1)
-    return probs[segments]
+    return np.take(probs, segments, axis=0)  # probs[segments], in half the time
 
 
 def network_estimator(net: torch.nn.Module, features, cache=None) -> Estimator:

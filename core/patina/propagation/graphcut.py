@@ -320,7 +320,7 @@ def _restrict(cost: np.ndarray, graph: PixelGraph, smoothness: float, labels: np
     nodes = np.flatnonzero(inside)
     local = np.full(labels.size, -1, dtype=np.int64)
     local[nodes] = np.arange(len(nodes))
-    sub = cost[nodes]
+    sub = np.take(cost, nodes, axis=0)  # cost[nodes], several times faster on rows of K
     a_in, b_in = graph.ends(inside)
     # Edge indices, not masks: a band's edges are a few of the grid's, told apart among
     # those that touch it (the grid's edges are read once).
