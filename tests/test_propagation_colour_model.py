@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from patina.propagation.colour_model import colour_costs, fuse_with_colour
-from patina.propagation.graphcut import PixelGraph, fuse_labels
+from patina.propagation.graphcut import PixelGraph, data_costs, fuse_labels
 
 _BLUE, _ORANGE, _WHITE = (0.1, 0.2, 0.8), (0.9, 0.5, 0.1), (0.95, 0.95, 0.95)
 
@@ -65,6 +65,27 @@ def test_no_iterations_is_the_network_fusion_and_a_seed_repeats(chest):
     runs = [fuse_with_colour(image, probabilities, strokes, fuse,
                              rng=np.random.default_rng(3)).labels for _ in range(2)]
     np.testing.assert_array_equal(*runs)
+
+
+def test_each_cut_gets_the_data_term_of_its_maps(chest):
+    # The combined term goes to the cut as costs made from D, not from the maps exp(-D):
+    # they must be the maps' own -ln p, capped at the fusion's floor as the network's is.
+    image, probabilities, strokes, _ = chest
+    fuse = _fuse(image, strokes)
+    seen = []
+
+    def recording(maps, *, cost, **options):
+        seen.append((maps, cost))
+        return fuse(maps, cost=cost, **options)
+
+    fuse_with_colour(image, probabilities, strokes, recording, rng=np.random.default_rng(0))
+    assert len(seen) == 3  # the network's cut, then one per colour iteration
+    for maps, cost in seen:
+        np.testing.assert_allclose(cost, data_costs(maps), rtol=0, atol=1e-12)
+        assert cost.max() <= -np.log(1e-4) + 1e-12
+    maps = seen[-1][0]
+    np.testing.assert_allclose(maps.sum(axis=2), 1.0, atol=1e-12)
+    assert (maps < 1e-4).any()  # the cap is reached: the colour term is confident somewhere
 
 
 def test_colour_costs_favour_each_labels_own_colours():
