@@ -29,7 +29,7 @@ import numpy as np
 from ..progress import Progress, report
 from .maxflow import source_side
 
-__all__ = ["Fusion", "PixelGraph", "fuse_labels", "soft_masks"]
+__all__ = ["Fusion", "PixelGraph", "data_costs", "fuse_labels", "soft_masks"]
 
 _DIRECTIONS = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, 2 ** -0.5), (1, -1, 2 ** -0.5))
 _FLOOR = 1e-4  # probabilities are clipped here: a data term of at most 9.2 nats
@@ -115,14 +115,18 @@ def _shifts(h: int, w: int):
 
 
 def _min_cut(cost0: np.ndarray, cost1: np.ndarray, first: np.ndarray, second: np.ndarray,
-             pair01: np.ndarray, pair10: np.ndarray) -> np.ndarray:
+             pair01: np.ndarray, pair10: np.ndarray,
+             flow: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """argmin over x in {0, 1}^n of sum_i cost_{x_i}(i) + sum_e pair01_e [x_first = 0, x_second = 1]
-    + pair10_e [x_first = 1, x_second = 0], as a bool array (True: x = 1).
+    + pair10_e [x_first = 1, x_second = 0], as a bool array (True: x = 1), and the
+    maximum flow that found it (each edge's, first -> second, in nats).
 
     Pair terms must be non-negative (the energy is then submodular); unary
     costs may be any real numbers: only cost1 - cost0 matters. Costs are scaled
     to integers for the max-flow (exact to 1 / 100 of a nat on images up to
-    about 2 Mpx, coarser beyond: their total stays below _MAX_CAPACITY).
+    about 2 Mpx, coarser beyond: their total stays below _MAX_CAPACITY). ``flow``, an
+    earlier cut's on the same edges (in nats), is where the max-flow starts: the
+    same minimiser (:func:`.maxflow.source_side`), fewer augmenting paths.
     """
     diff = cost1 - cost0
     total = float(np.abs(diff).sum() + pair01.sum() + pair10.sum()) or 1.0
@@ -130,7 +134,9 @@ def _min_cut(cost0: np.ndarray, cost1: np.ndarray, first: np.ndarray, second: np
     terminal = np.round(diff * scale).astype(np.int64)  # from the source where x = 1 is cut
     forward = np.round(pair01 * scale).astype(np.int64)  # first -> second: cut at (0, 1)
     backward = np.round(pair10 * scale).astype(np.int64)
-    return ~source_side(terminal, first, second, forward, backward)  # the source's side is x = 0
+    cut = source_side(terminal, first, second, forward, backward,
+                      flow=None if flow is None else np.round(flow * scale))
+    return ~cut.side, cut.flow / scale  # the source's side is x = 0
 
 
 @dataclass(frozen=True)
@@ -148,8 +154,13 @@ class Fusion:
     coarse : (S,) ndarray of int64 or None
         The superpixels' labels (None without superpixels).
     edges : tuple or None
-        The superpixel graph's structure (pixel edges between two superpixels,
-        their superpixel pair and the pairs' endpoints), built once per image.
+        The superpixel graph's structure (of the pixel edges between two
+        superpixels: each one's superpixel pair, the pairs' endpoints and the
+        edges' weights), built once per image.
+    flow : (E,) ndarray of float32 or None
+        The maximum flow of the last two-label cut in a boundary band on each
+        pixel edge (``graph.first`` -> ``graph.second``, in nats; an earlier
+        cut's off that band), where the next fusion's band cut starts.
     """
 
     labels: np.ndarray
@@ -157,12 +168,19 @@ class Fusion:
     strokes: np.ndarray
     coarse: np.ndarray | None = None
     edges: tuple | None = None
+    flow: np.ndarray | None = None
+
+
+def data_costs(probabilities: np.ndarray) -> np.ndarray:
+    """The fusion's data term -ln p, p clipped to [1e-4, 1], as (H W, K) float64."""
+    k = probabilities.shape[-1]
+    return -np.log(np.clip(probabilities.reshape(-1, k).astype(np.float64), _FLOOR, 1.0))
 
 
 def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGraph, *,
                 smoothness: float = 40.0, segments: np.ndarray | None = None,
                 band: float = 0.5, previous: Fusion | None = None, sweeps: int = 2,
-                progress: Progress = None) -> Fusion:
+                cost: np.ndarray | None = None, progress: Progress = None) -> Fusion:
     """Labels minimising the energy in the module's docstring.
 
     Parameters
@@ -192,18 +210,22 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
         update's): the pixel cut then runs only within two band widths of the
         superpixels whose label or strokes changed; elsewhere the previous
         pixel labels stay (their band's data terms moved, but not enough to
-        change a superpixel's label).
+        change a superpixel's label). With two labels the pixel cut's max-flow
+        starts from the previous one's flow (the same labels as from zero).
     sweeps : int
         Alpha-expansion sweeps over the labels (K > 2 only).
+    cost : (H W, K) ndarray of float64, optional
+        ``data_costs(probabilities)``, where the caller has it (the colour
+        models' fusion): not computed again.
 
     Returns
     -------
     Fusion
     """
     h, w, k = probabilities.shape
-    cost = -np.log(np.clip(probabilities.reshape(-1, k).astype(np.float64), _FLOOR, 1.0))
+    cost = data_costs(probabilities) if cost is None else cost.copy()
     flat = strokes.ravel()
-    fixed = flat >= 0
+    fixed = np.flatnonzero(flat >= 0)  # indices: a few thousand of the grid's pixels
     # A cost above every pixel's possible pairwise total is as good as infinite.
     cost[fixed] = (smoothness * graph.degree[fixed, None] + 2 * -np.log(_FLOOR)) * (
         np.arange(k)[None] != flat[fixed, None])
@@ -217,7 +239,7 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
     reuse = previous is not None and previous.coarse is not None and \
         previous.probabilities.shape == probabilities.shape
     edges = previous.edges if reuse else _superpixel_edges(graph, seg, count)
-    coarse = _potts(*_contract(cost, graph, smoothness, seg, count, edges), None, sweeps)
+    coarse = _potts(*_contract(cost, smoothness, seg, count, edges), None, sweeps)
     labels = coarse[seg]
     report(progress, 0.3, "graph cut on superpixels")
     radius = band * np.sqrt(h * w / count)
@@ -228,34 +250,46 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
         near = _dilate(changed[seg], (h, w), 2 * radius)
         labels = np.where(near, labels, previous.labels.ravel())
         inside &= near
+    flow = previous.flow if reuse else None
     if inside.any():
-        labels[inside] = _potts(*_restrict(cost, graph, smoothness, labels, inside),
-                                labels[inside],
-                                sweeps)
+        sub, first, second, pair, both = _restrict(cost, graph, smoothness, labels, inside)
+        if k == 2:
+            # The last cut's flow on these edges is a flow of this graph too (only the data
+            # terms moved): from it, the max-flow finds the same cut in about half the time
+            # (an update's cuts and each colour iteration's, benchmarks' speed).
+            x, band_flow = _min_cut(sub[:, 0], sub[:, 1], first, second, pair, pair,
+                                    None if flow is None else flow[both])
+            # float32: a few megabytes per fusion kept, precise enough for a start.
+            flow = np.zeros(len(graph.first), np.float32) if flow is None else flow.copy()
+            flow[both] = band_flow
+            labels[inside] = x
+        else:
+            labels[inside] = _potts(sub, first, second, pair, labels[inside], sweeps)
     report(progress, 1.0, "graph cut in the boundary band")
-    return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes, coarse, edges)
+    return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes, coarse, edges,
+                  flow)
 
 
 def _superpixel_edges(graph: PixelGraph, seg: np.ndarray, count: int) -> tuple:
-    """The pixel edges between two superpixels, each one's superpixel pair, and the pairs."""
+    """Of the pixel edges between two superpixels: each one's superpixel pair, the pairs'
+    endpoints and the edges' weights."""
     a, b = graph.ends(seg)
     cross = np.flatnonzero(a != b)
     low, high = np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])
     keys, inverse = np.unique(low.astype(np.int64) * count + high, return_inverse=True)
-    return cross, inverse, keys // count, keys % count
+    return inverse, keys // count, keys % count, graph.weight[cross]
 
 
-def _contract(cost: np.ndarray, graph: PixelGraph, smoothness: float, seg: np.ndarray,
-              count: int, edges: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _contract(cost: np.ndarray, smoothness: float, seg: np.ndarray, count: int,
+              edges: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The energy over labelings constant on each superpixel: costs, edges and weights.
 
     Here and in :func:`_restrict` the pairwise weights are made for the edges used only.
     """
     k = cost.shape[1]
     summed = np.stack([np.bincount(seg, cost[:, c], count) for c in range(k)], axis=1)
-    cross, inverse, first, second = edges
-    return summed, first, second, np.bincount(inverse, smoothness * graph.weight[cross],
-                                              len(first))
+    inverse, first, second, weight = edges
+    return summed, first, second, np.bincount(inverse, smoothness * weight, len(first))
 
 
 def _dilate(mask: np.ndarray, shape: tuple[int, int], radius: float) -> np.ndarray:
@@ -275,26 +309,31 @@ def _band(labels: np.ndarray, seg: np.ndarray, strokes: np.ndarray, graph: Pixel
 
 
 def _restrict(cost: np.ndarray, graph: PixelGraph, smoothness: float, labels: np.ndarray,
-              inside: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+              inside: np.ndarray) -> tuple[np.ndarray, ...]:
     """The energy over the pixels ``inside`` with the others held at ``labels``.
 
     An edge from a free pixel to a held one becomes a data term of the free
-    pixel: pair [f_i != held label].
+    pixel: pair [f_i != held label]. The last array returned is the kept edges'
+    indices in ``graph``.
     """
     k = cost.shape[1]
+    nodes = np.flatnonzero(inside)
     local = np.full(labels.size, -1, dtype=np.int64)
-    local[inside] = np.arange(int(inside.sum()))
-    sub = cost[inside].copy()
+    local[nodes] = np.arange(len(nodes))
+    sub = np.take(cost, nodes, axis=0)  # cost[nodes], several times faster on rows of K
     a_in, b_in = graph.ends(inside)
-    # Edge indices, not masks: a band's edges are a few of the grid's, each array read once.
-    for free, held, edge in ((graph.first, graph.second, np.flatnonzero(a_in & ~b_in)),
-                             (graph.second, graph.first, np.flatnonzero(b_in & ~a_in))):
+    # Edge indices, not masks: a band's edges are a few of the grid's, told apart among
+    # those that touch it (the grid's edges are read once).
+    touching = np.flatnonzero(a_in | b_in)
+    a_in, b_in = a_in[touching], b_in[touching]
+    for free, held, edge in ((graph.first, graph.second, touching[a_in & ~b_in]),
+                             (graph.second, graph.first, touching[b_in & ~a_in])):
         node, weight = local[free[edge]], smoothness * graph.weight[edge]
         sub += np.bincount(node, weight, len(sub))[:, None]
         sub -= np.bincount(node * k + labels[held[edge]], weight, len(sub) * k).reshape(-1, k)
-    both = np.flatnonzero(a_in & b_in)
+    both = touching[a_in & b_in]
     return (sub, local[graph.first[both]], local[graph.second[both]],
-            smoothness * graph.weight[both])
+            smoothness * graph.weight[both], both)
 
 
 def _potts(cost: np.ndarray, first: np.ndarray, second: np.ndarray, pair: np.ndarray,
@@ -306,7 +345,7 @@ def _potts(cost: np.ndarray, first: np.ndarray, second: np.ndarray, pair: np.nda
     """
     k = cost.shape[1]
     if k == 2:
-        return _min_cut(cost[:, 0], cost[:, 1], first, second, pair, pair).astype(np.int64)
+        return _min_cut(cost[:, 0], cost[:, 1], first, second, pair, pair)[0].astype(np.int64)
     labels = np.argmin(cost, axis=1) if labels is None else labels.copy()
     for move in range(sweeps * k):
         labels = _expand(labels, move % k, cost, first, second, pair)
@@ -329,7 +368,7 @@ def _expand(labels: np.ndarray, alpha: int, cost: np.ndarray, i: np.ndarray, j: 
     e10 = pair * (fj != alpha)
     cost0 = cost[np.arange(n), labels]
     cost1 = cost[:, alpha] + np.bincount(i, e10 - e00, n) - np.bincount(j, e10, n)
-    x = _min_cut(cost0, cost1, i, j, e01 + e10 - e00, np.zeros_like(pair))
+    x = _min_cut(cost0, cost1, i, j, e01 + e10 - e00, np.zeros_like(pair))[0]
     return np.where(x, alpha, labels)
 
 
