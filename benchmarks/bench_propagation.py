@@ -210,7 +210,7 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
     scores = {m: [] for m in methods}
     times = {m: [] for m in methods}
     names, accuracy, net_accuracy, phases = [], [], [], {}
-    learn_fresh, learn_update, agreement, restarted = [], [], [], []
+    learn_fresh, learn_update, agreement, corrected = [], [], [], []
     deepprop = default in scores or alone in scores
     for name, image, labels, trimap in _grabcut_items(data, limit, scribbles):
         names.append(name)
@@ -245,7 +245,7 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
                 learn_fresh.append(phases["learning"][-1])
                 agreement.append(float(np.mean(up.labels == seg.labels)))  # issue 8's tolerance
             learn_update.append(t_up)
-            restarted.append(len(partial.epochs) == 2)  # both stages: it started over
+            corrected.append(partial.trained == "correction")
         for baseline, method in (("IP (Li et al. 2010)", "ip"), ("SCM (Xu et al. 2013)", "scm")):
             if baseline in scores:
                 base_prop = Propagator(image, method=method, refine=False)
@@ -293,8 +293,10 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
                      f"it; learning-only time fresh {np.mean(learn_fresh):.3f} s, update "
                      f"{np.mean(learn_update):.3f} s ({ratio:.2f}x); pixels labelled as the "
                      f"fresh fit labels them: mean {np.mean(agreement):.3f}, min "
-                     f"{min(agreement):.3f} ({names[int(np.argmin(agreement))]}); started over "
-                     f"(the edit contradicts the network) on {sum(restarted)} images")
+                     f"{min(agreement):.3f} ({names[int(np.argmin(agreement))]}); a correction "
+                     f"(the edit contradicts the network: the head's two stages) on "
+                     f"{sum(corrected)} images: "
+                     + ", ".join(n for n, c in zip(names, corrected, strict=True) if c))
     strokes_name = "scribbles_set1" if scribbles == "set1" else "robot user's strokes (seed 0)"
     print_table(f"Foreground segmentation, GrabCut dataset, {strokes_name}, {len(names)} "
                 "images (macro averages, 128 band ignored)",

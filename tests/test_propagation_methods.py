@@ -126,7 +126,7 @@ def test_update_trains_the_head_on_cached_features_and_learns_the_new_stroke(two
     more[32:35, 40:60] = 1
     prop.update(Scribbles(more, colors))
     after = prop.predict()
-    assert len(prop.epochs) == 1
+    assert len(prop.epochs) == 1 and prop.trained == "head"
     for old, new in zip(extractor, prop.net.vfe.parameters(), strict=True):
         assert torch.equal(old, new)  # the feature extractors keep their parameters
     assert len(prop._cache.index) > cached  # the new stroke's features joined the cache
@@ -140,21 +140,43 @@ def test_update_trains_the_head_on_cached_features_and_learns_the_new_stroke(two
     assert np.mean(whole.predict().labels[18:30, 46:58] == 1) >= 0.9
 
 
-def test_an_update_that_the_network_contradicts_is_a_fresh_fit(two_squares):
+def _corrected_squares(two_squares):
+    """The right square first takes the left's label (same colour, no stroke of its own);
+    then a background stroke on it alone, which the network labels none of right."""
     image, strokes = two_squares
-    # The right square takes the left's label; then a background stroke on it alone: the
-    # network labels none of it right, so the update starts over as a fresh fit does.
     colors = strokes.colors[[0, 2]]
     first = np.where(strokes.labels == 2, 1, np.where(strokes.labels == 1, -1, strokes.labels))
     more = np.where(strokes.labels == 1, 1, first).astype(np.int32)
-    prop = patina.Propagator(image, refine=False).fit(Scribbles(first.astype(np.int32), colors))
-    assert np.mean(prop.predict().labels[18:30, 46:58] == 0) >= 0.5
-    prop.update(Scribbles(more, colors))
+    return image, Scribbles(first.astype(np.int32), colors), Scribbles(more, colors)
+
+
+@pytest.mark.parametrize("refine", [False, True])
+def test_a_contradicted_update_trains_the_head_to_the_fresh_fits_answer(
+        two_squares, refine):
+    image, first, more = _corrected_squares(two_squares)
+    prop = patina.Propagator(image, refine=refine).fit(first)
+    prop.predict()  # (the fusion's connectivity step gives the square to the background)
+    assert np.mean(prop.estimate()[18:30, 46:58].argmax(axis=2) == 0) >= 0.5  # the network
+    extractor = [p.detach().clone() for p in prop.net.vfe.parameters()]
+    prop.update(more)
     updated = prop.predict()
-    fresh = patina.Propagator(image, refine=False).fit(Scribbles(more, colors)).predict()
-    assert len(prop.epochs) == 2  # both stages of Algorithm 2: not a warm start
-    np.testing.assert_array_equal(updated.probabilities, fresh.probabilities)
+    assert prop.trained == "correction" and len(prop.epochs) == 1
+    for old, new in zip(extractor, prop.net.vfe.parameters(), strict=True):
+        assert torch.equal(old, new)  # from the learned parameters: the head alone trains
+    fresh = patina.Propagator(image, refine=refine).fit(more).predict()
+    assert np.mean(updated.labels == fresh.labels) >= 0.95
     assert np.mean(updated.labels[18:30, 46:58] == 1) >= 0.9
+    assert np.mean(updated.labels[18:30, 6:18] == 0) >= 0.9
+
+
+def test_a_contradicted_whole_network_update_is_a_fresh_fit(two_squares):
+    image, first, more = _corrected_squares(two_squares)
+    prop = patina.Propagator(image, refine=False, update="whole").fit(first)
+    prop.update(more)
+    updated = prop.predict()
+    fresh = patina.Propagator(image, refine=False).fit(more).predict()
+    assert prop.trained == "fit" and len(prop.epochs) == 2  # both stages: started over
+    np.testing.assert_array_equal(updated.probabilities, fresh.probabilities)
 
 
 def test_large_images_are_fused_and_segmented_on_a_reduced_grid(two_squares):

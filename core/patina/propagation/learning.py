@@ -11,7 +11,7 @@ that Fig. 6.6 compares it to.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -67,6 +67,14 @@ class LearningOptions:
         (``update="head"``), which starts from the learned parameters. On the 50
         GrabCut images with one stroke added, 50 steps agreed with a fresh fit as
         100 did (pixels labelled alike: mean 0.986 against 0.985), 30 less (0.982).
+    correction_steps, correction_rate : int, float
+        The cap and Adam's step size of an update whose edited strokes the
+        network contradicts (it gives most of their pixels another label:
+        :meth:`Propagator.update`), whose head must move further from its learned
+        parameters. On the 7 GrabCut-50 images whose re-added stroke is such a
+        correction, 3 seeds each, F1 against a fresh fit's 0.824: 300 steps at
+        3e-3, 0.806; 50 at 1e-3, 0.735 (one seed); 300 at 1e-3 stayed in the old
+        labelling on 304074 and 106024 (0.30 and 0.51 against 0.59 and 0.77).
     init : {"lecun", "inverse"}
         Initial weight scale, sqrt(1 / fan-in) (Chainer's default, which the
         thesis ran) or 1 / fan-in (:meth:`DeepPropNet.reset_parameters`).
@@ -92,6 +100,8 @@ class LearningOptions:
     max_epochs: int = 30
     max_steps: int = 100
     update_steps: int = 50
+    correction_steps: int = 300
+    correction_rate: float = 3e-3
     init: str = "lecun"
     schedule: str = "two-stage"
     update: str = "head"
@@ -308,20 +318,30 @@ def learn(net: DeepPropNet, features: FeatureImage, index: np.ndarray, targets: 
 
 def learn_head(net: DeepPropNet, cache: FeatureCache, index: np.ndarray, targets: np.ndarray,
                options: LearningOptions, generator: torch.Generator, *,
-               progress: Progress = None) -> list[int]:
+               correction: bool = False, progress: Progress = None) -> list[int]:
     """An update's learning (§6.2.1): the combiner and the LE from their learned parameters.
 
     The feature extractors keep theirs, so their outputs at the training pixels
     come from ``cache`` and a step costs three small matrix products instead of
     the convolutions. Returns the epochs run (one stage, Algorithm 2's rule).
+
+    Parameters
+    ----------
+    correction : bool
+        The edit contradicts the network (:meth:`Propagator.update`): the stage
+        runs with ``options.correction_steps`` and ``correction_rate`` instead of
+        ``update_steps`` and ``learning_rate``.
     """
     f_v, f_s = cache(index)
     labels = torch.as_tensor(targets, device=f_v.device)
+    if correction:
+        options = replace(options, learning_rate=options.correction_rate)
     net.train()
     with one_thread(f_v.device):
         epochs = [_stage(net, net.head_parameters(),
                          lambda batch: net.head(f_v[batch], f_s[batch]), labels, options,
-                         generator, progress, options.update_steps)]
+                         generator, progress,
+                         options.correction_steps if correction else options.update_steps)]
     net.eval()
     return epochs
 

@@ -43,9 +43,9 @@ METHODS = ("deepprop", "ip", "scm")
 _SAME_COLOR = 1.5 / 255
 
 # An update whose edited strokes the last network labels right at fewer than this share of
-# their pixels starts over (Propagator._contradicted). On 10 GrabCut-50 images with one
-# stroke added, the two whose update fell far below a fresh fit (F1 -0.29, -0.09) had a
-# share of 0.00; the updates that matched a fresh fit had 0.27 and more.
+# their pixels is a correction (Propagator._contradicted). On 10 GrabCut-50 images with one
+# stroke added, the two whose update (at update_steps) fell far below a fresh fit (F1 -0.29,
+# -0.09) had a share of 0.00; the updates that matched a fresh fit had 0.27 and more.
 _CONTRADICTED = 0.2
 
 
@@ -246,6 +246,9 @@ class Propagator:
         self._fusion: Fusion | None = None  # the last fusion, which an update's reuses
         self._fused_with: tuple | None = None  # its options; None once the network changed
         self._omega = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+        # What the last fit or update trained: "fit" (from scratch), "head", "correction"
+        # or "whole" (see update).
+        self.trained = ""
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -381,6 +384,13 @@ class Propagator:
         last fusion away from the superpixels whose label changed. Tens of
         milliseconds of learning on a CPU instead of seconds; ``update="whole"``
         retrains the whole network as the thesis does.
+
+        An edit that the network contradicts (it gives most of the edited stroke
+        pixels of known labels another label: a correction) trains the head with
+        a larger budget and step (``LearningOptions.correction_steps``,
+        ``correction_rate``); with ``update="whole"`` such an edit starts over as
+        :meth:`fit` does.
+        :attr:`trained` says which it was ("head", "correction", "whole" or "fit").
         """
         check_progress(progress)
         if self.scribbles is None:
@@ -401,6 +411,7 @@ class Propagator:
         previous = self.scribbles
         self.scribbles = scribbles
         self.epochs = []
+        self.trained = "fit"
         if k == 1:  # one label: nothing to learn, every pixel takes it
             report(progress, 1.0, "one label")
             return
@@ -426,23 +437,30 @@ class Propagator:
             rows = _renumbering(keep, len(self._net_colors))
             index, targets = update_sample(scribbles.labels, before, self._omega[0],
                                            rows[self._omega[1]], self.learning, self._rng)
-        if warm and self._cache is not None and self._contradicted(
-                scribbles.labels, before, keep, index if head else None):
-            # The edit marks as a known label pixels the network gives another one: its
-            # feature extractors were trained without telling them apart, and a warm
-            # start stays where they are (on GrabCut-50, F1 0.48 against a fresh fit's
-            # 0.77). Start over, as fit() does, so the result is the fresh fit's.
+        correction = warm and self._cache is not None and self._contradicted(
+            scribbles.labels, before, keep, index if head else None)
+        if correction and not head:
+            # The edit marks as a known label pixels the network gives another one, and
+            # the thesis's warm whole-network update stays where the network was (on
+            # GrabCut-50, F1 0.48 against a fresh fit's 0.77): start over, as fit() does.
             self._generators()
             self._fusion = None
-            warm = head = False
+            warm = correction = False
         if warm:
             self.net.resize_labels(keep, self._torch)
+            self.trained = "correction" if correction else "head" if head else "whole"
         else:
             self.net = DeepPropNet(self.image.shape[2], k, self._torch,
                                    self.learning.init).to(self.device)
         if head:
+            # A correction goes on from the learned parameters too, as §6.2.1 has it, with
+            # a larger budget and step (LearningOptions.correction_steps): starting over
+            # took 0.9 of the first run's time in GIMP. Algorithm 2's two stages on the
+            # head (visual path first) scored higher on GrabCut-50's corrections (F1 0.832
+            # against 0.806, 3 seeds) but relabelled the unstroked parts of the hosts
+            # benchmark's scene (pixels labelled as a fresh fit: 0.905 against 0.964).
             self.epochs = learn_head(self.net, self._cache, index, targets, self.learning,
-                                     self._torch, progress=progress)
+                                     self._torch, correction=correction, progress=progress)
         else:
             index, targets = subsample(scribbles.labels, self.learning.fraction,
                                        self.learning.min_per_label, self.learning.max_samples,
@@ -573,6 +591,8 @@ def _check_learning(options: LearningOptions) -> LearningOptions:
     check_number(options.max_epochs, "max_epochs", 1, integer=True)
     check_number(options.max_steps, "max_steps", 1, integer=True)
     check_number(options.update_steps, "update_steps", 1, integer=True)
+    check_number(options.correction_steps, "correction_steps", 1, integer=True)
+    check_number(options.correction_rate, "correction_rate", 0, low_open=True)
     check_choice(options.init, "init", ("lecun", "inverse"))
     check_choice(options.schedule, "schedule", ("two-stage", "joint"))
     check_choice(options.update, "update", ("head", "whole"))
