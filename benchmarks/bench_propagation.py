@@ -1,8 +1,8 @@
 """Edit propagation (issue 3): segmentation quality, colorization quality and speed.
 
     make bench BENCH_ARGS="propagation --data ../shared/data"
-    python benchmarks/run.py propagation --data ../shared/data [--only quality|colorization|speed]
-        [--limit N]
+    python benchmarks/run.py propagation --data ../shared/data [--only quality|colorization|speed|
+        corrections] [--limit N] [--seeds N] [--names A,B]
 
 - quality: the 50 GrabCut images with ``scribbles_set1``; macro precision,
   recall and F1 of the foreground at probability 0.5, the 128 band ignored;
@@ -17,6 +17,9 @@
   names (the fusion was tuned on the even half). Then the same images with a
   robot user's strokes (:func:`robot_scribbles`, seeded; nothing was tuned on
   them): DeepProp default and alone against cv2.grabCut.
+- corrections: the updates of the quality case whose added stroke contradicts the
+  network (``Propagator.trained == "correction"``), over ``--seeds`` seeds, against a
+  fresh fit on the same strokes (what starting over gives): F1, agreement, time.
 - colorization: the ``glasses`` and ``flag`` pairs against their colour
   originals (PSNR, mean CIEDE2000): DeepProp, IP, SCM and Levin et al. 2004.
 - speed: 620 x 413 with about 7,200 stroke pixels in 20 strokes against
@@ -651,11 +654,64 @@ def speed() -> None:
                 ratio_of=1, note=f"{load}; the totals leave the second estimate out")
 
 
+def corrections(data: Path, limit: int | None, seeds: int, names: set[str]) -> None:
+    """The updates that are corrections (the added stroke contradicts the network: issue 14,
+    point 4) against a fresh fit on the same strokes, which starting over would give.
+
+    As the quality case's update: fitted without the background's last stroke, then
+    ``update()`` with it; for each seed, on every image whose update is a correction.
+    """
+    rows = []
+    for name, image, labels, trimap in _grabcut_items(data, limit):
+        if names and name not in names:
+            continue
+        strokes = Scribbles(labels, _COLORS)
+        for seed in range(seeds):
+            partial = Propagator(image, seed=seed).fit(
+                Scribbles(_without_last_stroke(labels), _COLORS))
+            partial.predict()
+            _, t_up = _timed(partial.update, strokes)
+            if partial.trained != "correction":
+                continue
+            up, t_up_pred = _timed(partial.predict)
+            fresh = Propagator(image, seed=seed)
+            _, t_fit = _timed(fresh.fit, strokes)
+            seg, t_pred = _timed(fresh.predict)
+            rows.append([name, seed, _f1(seg.labels == 0, trimap)[2],
+                         _f1(up.labels == 0, trimap)[2], float(np.mean(up.labels == seg.labels)),
+                         t_fit + t_pred, t_up + t_up_pred, (t_up + t_up_pred) / (t_fit + t_pred)])
+            print(f"  {name} seed {seed}: fresh {rows[-1][2]:.3f}, update {rows[-1][3]:.3f}",
+                  flush=True)
+    if not rows:
+        print("no update was a correction")
+        return
+    table = np.array([r[2:] for r in rows], dtype=float)
+    worst = {}
+    for r in rows:
+        worst.setdefault(r[0], []).append(r[2:4])
+    per_image = {n: np.mean(v, axis=0) for n, v in worst.items()}
+    fresh_worst = min(per_image, key=lambda n: per_image[n][0])
+    update_worst = min(per_image, key=lambda n: per_image[n][1])
+    rows.append(["mean", "", *table.mean(axis=0)])
+    print_table(f"Corrections on the GrabCut images ({len(per_image)} images, {seeds} seeds): "
+                "update() against a fresh fit (starting over)",
+                ["image", "seed", "fresh fit F1", "update F1", "agreement", "fresh s",
+                 "update s", "update / fresh"], rows,
+                note=f"worst image (mean over seeds): fresh {fresh_worst} "
+                f"{per_image[fresh_worst][0]:.3f}, update {update_worst} "
+                f"{per_image[update_worst][1]:.3f}; times are fit or update + predict; "
+                f"{_load()}")
+
+
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="bench_propagation")
     parser.add_argument("--data", type=Path, help="the shared data folder (with grabcut/ and "
                         "colorization/); without it only the speed benchmark runs")
-    parser.add_argument("--only", choices=("quality", "colorization", "speed", "ablation"))
+    parser.add_argument("--only", choices=("quality", "colorization", "speed", "ablation",
+                                           "corrections"))
+    parser.add_argument("--seeds", type=int, default=3, help="seeds of the corrections case")
+    parser.add_argument("--names", default="", help="comma-separated GrabCut images of the "
+                        "corrections case (default: all)")
     parser.add_argument("--limit", type=int, help="first N GrabCut images only")
     parser.add_argument("--variants", help="comma-separated ablation rows to run (0-based)")
     parser.add_argument("--skip", default="", help="comma-separated quality peers to leave "
@@ -676,6 +732,9 @@ def main(argv: list[str]) -> None:
     if args.data and args.only in (None, "ablation"):
         ablation(args.data, args.limit,
                  [int(v) for v in args.variants.split(",")] if args.variants else None)
+    if args.data and args.only == "corrections":  # not in a run of all: 5-10 min
+        corrections(args.data, args.limit, args.seeds,
+                    {x.strip() for x in args.names.split(",") if x.strip()})
     if args.data and args.only in (None, "colorization"):
         colorization(args.data)
     if args.only in (None, "speed"):
