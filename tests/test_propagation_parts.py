@@ -6,6 +6,7 @@ import scipy.sparse as sp
 import torch
 from scipy.sparse.linalg import spsolve
 
+from patina.propagation import network
 from patina.propagation.estimate import superpixel_centres, superpixels
 from patina.propagation.features import FeatureCache, FeatureImage
 from patina.propagation.instant import InstantPropagation
@@ -38,6 +39,23 @@ def test_initialisation_scales_with_fan_in(init, expected):
     std = float(net.vfe[3].weight.detach().std())
     assert std == pytest.approx(expected, rel=0.05)
     assert float(net.fc_v.bias.detach().abs().max()) == 0.0
+
+
+def test_head_as_convolutions_without_a_blas_gives_the_products_values(monkeypatch):
+    # Debian's torch, which the hosts run, has no BLAS: there the head's products are 1 x 1
+    # convolutions (network._linear). Both ways give the same logits and gradients.
+    net = DeepPropNet(3, 3, torch.Generator().manual_seed(0))
+    f_v, f_s = torch.rand(37, 256), torch.rand(37, 256)
+    results = []
+    for no_blas in (False, True):
+        monkeypatch.setattr(network, "_NO_BLAS", no_blas)
+        net.zero_grad()
+        logits = net.head(f_v, f_s)
+        logits.square().sum().backward()
+        results.append([logits.detach(), *(p.grad.clone() for p in net.head_parameters())])
+    assert len(results[1]) == 7
+    for product, convolution in zip(*results, strict=True):
+        torch.testing.assert_close(convolution, product, rtol=1e-5, atol=1e-5)
 
 
 def test_resize_labels_keeps_and_adds_rows():

@@ -18,6 +18,23 @@ __all__ = ["PATCH", "DeepPropNet", "one_thread"]
 PATCH = 9  # side of the visual patch p_i (§6.1)
 FEATURES = 256  # dimension of f_v, f_s and f_c (§6.1.1-6.1.3)
 
+# Debian's torch (the GIMP and Krita hosts' Python: 2.6.0+debian) is built without a BLAS
+# (BLAS_INFO=generic): its matrix products are a plain loop, while its oneDNN convolutions are
+# fast. Timed in the hosts' root, one thread: a 32 x 256 by 256 x 256 product forward and
+# backward, 8.7 ms as a product and 2.0 ms as a 1 x 1 convolution (with MKL: 0.8 ms as a
+# product). There the combiner and the label estimator run as 1 x 1 convolutions (_linear).
+_NO_BLAS = "BLAS_INFO=generic" in torch.__config__.show()
+
+
+def _linear(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    """``layer(x)`` for a batch (B, in), as a 1 x 1 convolution on a torch without a BLAS
+    (the same values up to rounding)."""
+    if not _NO_BLAS:
+        return layer(x)
+    n = x.shape[0]
+    return nn.functional.conv2d(x.view(n, -1, 1, 1), layer.weight.view(*layer.weight.shape, 1, 1),
+                                layer.bias).view(n, -1)
+
 
 class DeepPropNet(nn.Module):
     """Visual and spatial feature extractors, feature combiner and soft-max label estimator.
@@ -99,10 +116,10 @@ class DeepPropNet(nn.Module):
 
     def head(self, f_v: torch.Tensor, f_s: torch.Tensor | None) -> torch.Tensor:
         """Logits from the extracted features: the combiner (Eqs. 6.6-6.8) and the LE (Eq. 6.10)."""
-        combined = self.fc_v(f_v)  # Eq. 6.7
+        combined = _linear(self.fc_v, f_v)  # Eq. 6.7
         if f_s is not None:
-            combined = combined + self.fc_s(f_s)  # Eq. 6.8
-        return self.le(torch.relu(combined))  # Eqs. 6.6, 6.10
+            combined = combined + _linear(self.fc_s, f_s)  # Eq. 6.8
+        return _linear(self.le, torch.relu(combined))  # Eqs. 6.6, 6.10
 
     def head_parameters(self) -> list[nn.Parameter]:
         """The parameters after the feature extractors (what an update trains, §6.2.1)."""
