@@ -141,6 +141,23 @@ def test_one_procedure_per_job_with_its_parameters(gimp):
             assert value == pytest.approx(param.default), (job.name, param.name)
 
 
+def test_gegl_starts_without_its_operation_modules(gimp, monkeypatch):
+    """The plug-in runs no GEGL operation: GEGL starts with no module folder (loading them is
+    most of its start-up, paid every run), and GEGL_PATH is the user's again afterwards."""
+    from gi.repository import Gegl
+
+    name = procedure_name(JOBS["segment"])
+    for user in (None, "/opt/my-gegl-ops"):
+        if user is None:
+            monkeypatch.delenv("GEGL_PATH", raising=False)
+        else:
+            monkeypatch.setenv("GEGL_PATH", user)
+        Gegl.MODULE_PATHS.clear()
+        gimp.get_pdb().procedures[name].plugin.do_create_procedure(name)
+        assert Gegl.MODULE_PATHS == [""]
+        assert os.environ.get("GEGL_PATH") == user
+
+
 def _format(name):
     from gi.repository import Babl
 

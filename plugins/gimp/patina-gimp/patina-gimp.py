@@ -97,6 +97,26 @@ def _session_bridge():
                         socket=hosts.session_socket("gimp", gimp, python, version))
 
 
+def _init_gegl():
+    """Initialise GEGL, without its operation modules.
+
+    Colour defaults need babl (as in GIMP's own foggify) and the layers are read and
+    written through GEGL buffers, but this plug-in runs no GEGL operation: loading the
+    ~50 module libraries is half or more of ``gegl_init``'s time (0.03-0.12 s), and GIMP
+    starts a plug-in process per run. An empty ``GEGL_PATH`` (GEGL's module folders) skips
+    them; the variable is put back as it was for the processes this one starts.
+    """
+    modules = os.environ.get("GEGL_PATH")
+    os.environ["GEGL_PATH"] = ""
+    try:
+        Gegl.init(None)
+    finally:
+        if modules is None:
+            del os.environ["GEGL_PATH"]
+        else:
+            os.environ["GEGL_PATH"] = modules
+
+
 def _job_of(procedure_name):
     return next(j for j in hosts.JOBS.values() if hosts.procedure_name(j) == procedure_name)
 
@@ -340,7 +360,7 @@ class Patina(Gimp.PlugIn):
         return False
 
     def do_create_procedure(self, name):
-        Gegl.init(None)  # colour defaults need babl, as in GIMP's own foggify
+        _init_gegl()
         job = _job_of(name)
         procedure = Gimp.ImageProcedure.new(self, name, Gimp.PDBProcType.PLUGIN, self.run, None)
         procedure.set_image_types("RGB*")

@@ -1,6 +1,7 @@
 """GEGL: rectangles, colours and buffers over a mock drawable's stored pixels."""
 
 import enum
+import os
 import struct
 from dataclasses import dataclass
 
@@ -8,9 +9,12 @@ import numpy as np
 
 from . import Babl, GLib
 
+#: GEGL_PATH (the operation modules' folders) at each init, as GEGL reads it there.
+MODULE_PATHS: list[str | None] = []
+
 
 def init(argv) -> None:
-    pass
+    MODULE_PATHS.append(os.environ.get("GEGL_PATH"))
 
 
 class AbyssPolicy(enum.Enum):
