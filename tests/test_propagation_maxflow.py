@@ -40,16 +40,23 @@ def test_two_nodes_cut_where_the_flow_saturates():
     assert cut.flow.tolist() == [3]
 
 
+def _random_graph(rng, nodes: int, arcs: int):
+    """A random graph of fewer than ``nodes`` nodes and ``arcs`` arcs, some capacities zero:
+    terminal capacities (source > 0 > sink), arc ends, forward and backward capacities."""
+    n = int(rng.integers(2, nodes))
+    first, second = rng.integers(0, n, (2, int(rng.integers(1, arcs))))
+    first, second = first[first != second], second[first != second]
+    forward = rng.integers(0, 10, first.size) * (rng.random(first.size) < 0.8)
+    backward = rng.integers(0, 10, first.size) * (rng.random(first.size) < 0.5)
+    terminal = rng.integers(-15, 16, n) * (rng.random(n) < 0.6)
+    return terminal, first, second, forward, backward
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_random_graphs_match_scipy(seed):
     rng = np.random.default_rng(seed)
     for _ in range(150):
-        n = int(rng.integers(2, 80))
-        first, second = rng.integers(0, n, (2, int(rng.integers(1, 300))))
-        first, second = first[first != second], second[first != second]
-        forward = rng.integers(0, 10, first.size) * (rng.random(first.size) < 0.8)
-        backward = rng.integers(0, 10, first.size) * (rng.random(first.size) < 0.5)
-        terminal = rng.integers(-15, 16, n) * (rng.random(n) < 0.6)
+        terminal, first, second, forward, backward = _random_graph(rng, 80, 300)
         np.testing.assert_array_equal(
             source_side(terminal, first, second, forward, backward).side,
             _scipy_source_side(terminal, first, second, forward, backward))
@@ -148,15 +155,10 @@ def test_any_starting_flow_gives_the_same_cut(seed):
     # as scipy's, and a flow that certifies it.
     rng = np.random.default_rng(20 + seed)
     for _ in range(60):
-        n = int(rng.integers(2, 60))
-        first, second = rng.integers(0, n, (2, int(rng.integers(1, 200))))
-        first, second = first[first != second], second[first != second]
-        forward = rng.integers(0, 10, first.size) * (rng.random(first.size) < 0.8)
-        backward = rng.integers(0, 10, first.size) * (rng.random(first.size) < 0.5)
-        terminal = rng.integers(-15, 16, n) * (rng.random(n) < 0.6)
+        terminal, first, second, forward, backward = _random_graph(rng, 60, 200)
         last = source_side(terminal, first, second, forward, backward)
         _assert_maximum(last, terminal, first, second, forward, backward)
-        moved = terminal + rng.integers(-6, 7, n)
+        moved = terminal + rng.integers(-6, 7, terminal.size)
         expected = _scipy_source_side(moved, first, second, forward, backward)
         for start in (last.flow, rng.integers(-12, 13, first.size)):
             cut = source_side(moved, first, second, forward, backward, flow=start)
