@@ -1,4 +1,5 @@
-"""Sessions in GIMP (issue 8): Segment again after one added stroke, against the first run.
+"""Sessions in GIMP (issues 8, 14): Segment again after an added and a removed stroke, against
+the first run.
 
 In the real GIMP 3 of the host-test root (``tests/hosts``; needs root, and takes
 the root's run lock), in both modes: GIMP's own Python running the jobs
@@ -32,7 +33,8 @@ HOSTS = Path(__file__).resolve().parents[1] / "tests" / "hosts"
 
 
 def _scene(size: tuple[int, int]):
-    """The GIMP benchmark's image and strokes (gimp_cases.bench_session), as arrays."""
+    """The GIMP benchmark's image and strokes (gimp_cases.bench_session), as arrays: the
+    image, then the strokes of each run (first, one added, one erased)."""
     import numpy as np
 
     from patina.samples import load_sample
@@ -53,7 +55,15 @@ def _scene(size: tuple[int, int]):
         stroke(strokes, fx, fy, 0.03, blue)
     more = strokes.copy()
     stroke(more, 0.72, 0.2, 0.1, red)
-    return image, strokes, more
+    fewer = more.copy()
+    stroke(fewer, 0.91, 0.45, 0.03, (0, 0, 0))
+    fewer[..., 3][fewer[..., :3].sum(axis=2) == 0] = 0  # erased: transparent again
+    return image, [strokes, more, fewer]
+
+
+_COLUMNS = ["mode, session process", "edit", "run s", "run / first", "core fresh fit s",
+            "agreement"]
+_TARGET = "Target: run / first <= 0.40 after an edit, agreement >= 0.95."
 
 
 def core(size: tuple[int, int], method: str) -> None:
@@ -66,7 +76,7 @@ def core(size: tuple[int, int], method: str) -> None:
     from patina.hosts import Bridge, Request
     from patina.hosts.run import clear_sessions, from_array, run_job, to_array
 
-    image, strokes, more = _scene(size)
+    image, runs = _scene(size)
 
     def request(scribbles, document):
         return Request("segment", {"method": method, "seed": 3},
@@ -81,27 +91,27 @@ def core(size: tuple[int, int], method: str) -> None:
             for attempt, label in enumerate(("new", "running")):
                 clear_sessions()
                 document = f"{mode}-{attempt}"
-                start = time.perf_counter()
-                run(request(strokes, document))
-                first = time.perf_counter() - start
-                start = time.perf_counter()
-                result = run(request(more, document))
-                second = time.perf_counter() - start
-                start = time.perf_counter()
-                fresh = patina.segment(image, more, method=method, seed=3)
-                fresh_seconds = time.perf_counter() - start
-                regions = to_array(result.layers[0][1])[:, :, :3]
-                got = np.argmin(np.abs(regions[:, :, None] - fresh.colors[None, None]).sum(3), 2)
-                rows.append((f"{mode}, {label} process", first, second, second / first,
-                             fresh_seconds, float(np.mean(got == fresh.labels))))
+                for edit, scribbles in zip(("first", "added", "removed"), runs, strict=True):
+                    start = time.perf_counter()
+                    result = run(request(scribbles, document))
+                    seconds = time.perf_counter() - start
+                    if edit == "first":
+                        first = seconds
+                    start = time.perf_counter()
+                    fresh = patina.segment(image, scribbles, method=method, seed=3)
+                    fresh_seconds = time.perf_counter() - start
+                    regions = to_array(result.layers[0][1])[:, :, :3]
+                    got = np.argmin(np.abs(regions[:, :, None] - fresh.colors[None, None])
+                                    .sum(3), 2)
+                    rows.append((f"{mode}, {label} process", edit, seconds, seconds / first,
+                                 fresh_seconds, float(np.mean(got == fresh.labels))))
     finally:
         bridge.close()
-    print_table(f"Without GIMP: Segment ({method}, {size[0]} x {size[1]}, 20 strokes) then again "
-                "after one added stroke", ["mode", "first run s", "second run s",
-                                           "second / first", "core fresh fit s", "agreement"],
-                rows, note="'new': the first job of this process (in-process: this Python "
-                "already ran jobs after the first row); core fresh fit: patina.segment on "
-                "the same strokes. Target: second / first <= 0.40, agreement >= 0.95.")
+    print_table(f"Without GIMP: Segment ({method}, {size[0]} x {size[1]}, 20 strokes), then "
+                "again after one added and after one erased stroke", _COLUMNS, rows,
+                note="'new': the first job of this process (in-process: this Python already "
+                "ran jobs after the first rows); core fresh fit: patina.segment on the same "
+                f"strokes. {_TARGET}")
 
 
 def main(argv: list[str]) -> None:
@@ -136,18 +146,15 @@ def main(argv: list[str]) -> None:
                     if not path.exists():
                         raise RuntimeError(f"no report from GIMP:\n{run.stderr[-4000:]}")
                     for case in json.loads(path.read_text())["cases"]:
-                        if case.get("second_status") != "success":
+                        if [r["status"] for r in case["runs"]] != ["success"] * 3:
                             raise RuntimeError(f"{mode}: {case}")
-                        rows.append((f"{mode}, {case['name']}", case["first_seconds"],
-                                     case["second_seconds"],
-                                     case["second_seconds"] / case["first_seconds"],
-                                     case["fresh_seconds"], case["agreement"]))
+                        first = case["runs"][0]["seconds"]
+                        rows += [(f"{mode}, {case['name']}", r["edit"], r["seconds"],
+                                  r["seconds"] / first, r["fresh_seconds"], r["agreement"])
+                                 for r in case["runs"]]
             finally:
                 root.set_in_process(True)
-    print_table(f"GIMP: Segment ({args.method}, {size[0]} x {size[1]}, 20 strokes) then again "
-                "after one added stroke", ["mode, session process", "first run s",
-                                           "second run s", "second / first",
-                                           "core fresh fit s", "agreement"], rows,
-                note="first and second runs: the plug-in call as a script makes it (PDB), "
-                "in GIMP; core fresh fit: patina.segment on the same strokes in GIMP's Python. "
-                "Target: second / first <= 0.40, agreement >= 0.95.")
+    print_table(f"GIMP: Segment ({args.method}, {size[0]} x {size[1]}, 20 strokes), then again "
+                "after one added and after one erased stroke", _COLUMNS, rows,
+                note="runs: the plug-in call as a script makes it (PDB), in GIMP; core fresh "
+                f"fit: patina.segment on the same strokes in GIMP's Python. {_TARGET}")

@@ -493,51 +493,53 @@ def region_labels(regions, colors):
     return np.argmin(distance, axis=2)
 
 
-def session_case(name, size=(96, 64), method="ip", strokes=None, added=None):
-    """Segment, add one stroke, segment again: the second run goes on from the first one's
-    session. Its regions against a fresh fit on the same strokes, and the times.
+def session_case(name, size=(96, 64), method="ip", strokes=None, edits=None):
+    """Segment, then edit the strokes and segment again, edit by edit: each later run goes on
+    from the session of the one before. Each run's regions against a fresh fit on its
+    strokes, and the times.
 
-    ``strokes`` are ``(x, y, w, h, colour)`` rectangles and ``added`` the one added (default:
-    two strokes, then one of a new colour).
+    ``strokes`` are ``(x, y, w, h, colour)`` rectangles; each of ``edits`` paints one such
+    rectangle, or erases it where its colour is None (default: two strokes, then one of a
+    new colour added and erased again).
     """
     w, h = size
     strokes = strokes or [(4, 4, w // 3, 3, RED), (w // 2, h - 10, w // 3, 4, BLUE)]
-    added = added or (w - 12, h // 4, 3, h // 2, GREEN)
+    edits = edits or [(w - 12, h // 4, 3, h // 2, GREEN), (w - 12, h // 4, 3, h // 2, None)]
     image, layer = make_image("lighthouse", size, size, (0, 0))
     scribbles = add_scribbles(image, strokes)
     image.set_selected_layers([layer])
     source = read(layer)
-    first, message, first_seconds = run("patina-segment", image, layer, method=method, seed=SEED)
-    report = {"name": name, "session": True, "status": first, "message": message,
-              "method": method, "size": [w, h], "first_seconds": round(first_seconds, 3)}
-    if first != "success":
-        return report
-    pixels = read(scribbles, channels=4)
-    x, y, sw, sh, colour = added
-    pixels[y:y + sh, x:x + sw] = (*colour, 1)
-    write(scribbles, pixels)
-    second, message, second_seconds = run("patina-segment", image, layer, method=method,
-                                          seed=SEED)
-    report.update(second_status=second, second_message=message,
-                  second_seconds=round(second_seconds, 3))
-    if second != "success":
-        return report
-    layers = image.get_layers()
-    regions = [la for la in layers if la.get_name().startswith("Patina regions")]
-    newest = layers[layers.index(layer) - 1]  # each run adds its layer right above the source
-    start = time.perf_counter()
-    fresh = patina.segment(source[..., :3], scribbles_over(image, layer), method=method,
-                           seed=SEED)
-    report.update(fresh_seconds=round(time.perf_counter() - start, 3),
-                  regions_layers=len(regions),
-                  agreement=float(np.mean(region_labels(read(newest, channels=4),
-                                                        fresh.colors) == fresh.labels)))
+    report = {"name": name, "session": True, "method": method, "size": [w, h], "runs": []}
+    for edit in [None, *edits]:
+        if edit is not None:
+            pixels = read(scribbles, channels=4)
+            x, y, sw, sh, colour = edit
+            pixels[y:y + sh, x:x + sw] = (0, 0, 0, 0) if colour is None else (*colour, 1)
+            write(scribbles, pixels)
+        status, message, seconds = run("patina-segment", image, layer, method=method,
+                                       seed=SEED)
+        step = {"edit": "first" if edit is None else "added" if edit[4] else "removed",
+                "status": status, "message": message, "seconds": round(seconds, 3)}
+        report["runs"].append(step)
+        if status != "success":
+            break
+        layers = image.get_layers()
+        newest = layers[layers.index(layer) - 1]  # each run adds its layer right above the source
+        start = time.perf_counter()
+        fresh = patina.segment(source[..., :3], scribbles_over(image, layer), method=method,
+                               seed=SEED)
+        step.update(fresh_seconds=round(time.perf_counter() - start, 3),
+                    agreement=float(np.mean(region_labels(read(newest, channels=4),
+                                                          fresh.colors) == fresh.labels)))
+    report.update(status=status, message=message)  # the last run's: the first that failed
+    report["regions_layers"] = sum(la.get_name().startswith("Patina regions")
+                                   for la in image.get_layers())
     image.delete()
     return report
 
 
 def session_cases():
-    yield session_case("segment again after one added stroke")
+    yield session_case("segment again after adding and after removing a stroke")
 
 
 def bench_session(out_path, mode, size, method):
@@ -545,8 +547,8 @@ def bench_session(out_path, mode, size, method):
     the session process has yet to start (a user's first run), then with it running.
 
     Twenty strokes in two colours, ten over the sky and ten over the lighthouse's roof
-    and dome; the added stroke is one more over the sky by the dome, as a user corrects a
-    segmentation.
+    and dome; then one more over the sky by the dome, as a user corrects a segmentation,
+    and one of the lighthouse's strokes erased.
     """
     w, h = size
 
@@ -557,8 +559,8 @@ def bench_session(out_path, mode, size, method):
     strokes += [stroke(fx, fy, 0.03, BLUE) for fx, fy in (
         (0.75, 0.9), (0.8, 0.85), (0.85, 0.8), (0.9, 0.75), (0.95, 0.7), (0.7, 0.95),
         (0.88, 0.92), (0.93, 0.88), (0.91, 0.45), (0.96, 0.95))]
-    added = stroke(0.72, 0.2, 0.1, RED)
-    cases = [session_case(f"{label} session process", size, method, strokes, added)
+    edits = [stroke(0.72, 0.2, 0.1, RED), stroke(0.91, 0.45, 0.03, None)]
+    cases = [session_case(f"{label} session process", size, method, strokes, edits)
              for label in ("new", "running")]
     for case in cases:
         case["mode"] = mode

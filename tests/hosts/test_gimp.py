@@ -142,12 +142,16 @@ def test_stains_layer_renders_as_the_cli_composite(report):
 
 
 def test_segment_again_goes_on_from_the_session(report):
-    """A second Segment after one added stroke (the session's Propagator.update) gives the regions
-    of a fresh fit on the same strokes, within the propagation tests' update tolerance."""
+    """Segment again after an added stroke of a new label and after erasing it (the session's
+    Propagator.update, with a label more and one fewer) gives the regions of a fresh fit on
+    the same strokes, within the propagation tests' update tolerance."""
     (case,) = cases(report, "session")
-    assert case["status"] == case["second_status"] == "success", case
-    assert case["regions_layers"] == 2
-    assert case["agreement"] >= 0.95, case["agreement"]
+    runs = case["runs"]
+    assert [r["edit"] for r in runs] == ["first", "added", "removed"], case
+    assert all(r["status"] == "success" for r in runs), case
+    assert case["regions_layers"] == 3
+    for r in runs[1:]:
+        assert r["agreement"] >= 0.95, r
 
 
 def test_reflection_jobs(report):
