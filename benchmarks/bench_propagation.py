@@ -305,8 +305,8 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
                      f"{np.mean(learn_update):.3f} s ({ratio:.2f}x); pixels labelled as the "
                      f"fresh fit labels them: mean {np.mean(agreement):.3f}, min "
                      f"{min(agreement):.3f} ({names[int(np.argmin(agreement))]}); a correction "
-                     f"(the edit contradicts the network: the head's two stages) on "
-                     f"{sum(corrected)} images: "
+                     f"(the edit contradicts the network: the head trained at correction_steps "
+                     f"and correction_rate) on {sum(corrected)} images: "
                      + ", ".join(n for n, c in zip(names, corrected, strict=True) if c))
     strokes_name = "scribbles_set1" if scribbles == "set1" else "robot user's strokes (seed 0)"
     print_table(f"Foreground segmentation, GrabCut dataset, {strokes_name}, {len(names)} "
