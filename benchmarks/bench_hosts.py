@@ -30,35 +30,23 @@ from pathlib import Path
 from _common import print_table
 
 HOSTS = Path(__file__).resolve().parents[1] / "tests" / "hosts"
+sys.path.insert(0, str(HOSTS))  # session_scene (the scene GIMP's side runs too) and root
 
 
 def _scene(size: tuple[int, int]):
-    """The GIMP benchmark's image and strokes (gimp_cases.bench_session), as arrays: the
-    image, then the strokes of each run (first, one added, one erased)."""
+    """The GIMP benchmark's scene (``session_scene``) as arrays: the image, then the strokes
+    of each run (first, one added, one erased)."""
     import numpy as np
+    from session_scene import paint, sample_pixels, session_strokes
 
-    from patina.samples import load_sample
-
-    w, h = size
-    image = load_sample("lighthouse")[:h, :w, :3].astype(np.float32)
-    red, blue = (0.9, 0.1, 0.1), (0.1, 0.2, 0.9)
-
-    def stroke(layer, fx, fy, fw, colour):
-        x, y = int(w * fx), int(h * fy)
-        layer[y:y + 3, x:x + max(3, int(w * fw))] = (*colour, 1)
-
-    strokes = np.zeros((h, w, 4), np.float32)
-    for i in range(10):
-        stroke(strokes, 0.05 + 0.05 * i, 0.1 + 0.035 * i, 0.05, red)
-    for fx, fy in ((0.75, 0.9), (0.8, 0.85), (0.85, 0.8), (0.9, 0.75), (0.95, 0.7), (0.7, 0.95),
-                   (0.88, 0.92), (0.93, 0.88), (0.91, 0.45), (0.96, 0.95)):
-        stroke(strokes, fx, fy, 0.03, blue)
-    more = strokes.copy()
-    stroke(more, 0.72, 0.2, 0.1, red)
-    fewer = more.copy()
-    stroke(fewer, 0.91, 0.45, 0.03, (0, 0, 0))
-    fewer[..., 3][fewer[..., :3].sum(axis=2) == 0] = 0  # erased: transparent again
-    return image, [strokes, more, fewer]
+    strokes, edits = session_strokes(size)
+    runs = [np.zeros((size[1], size[0], 4), np.float32)]
+    for rectangle in strokes:
+        paint(runs[0], rectangle)
+    for rectangle in edits:
+        runs.append(runs[-1].copy())
+        paint(runs[-1], rectangle)
+    return sample_pixels("lighthouse", size), runs
 
 
 _COLUMNS = ["mode, session process", "edit", "run s", "run / first", "core fresh fit s",
@@ -125,7 +113,6 @@ def main(argv: list[str]) -> None:
         core(size, args.method)
     if args.only == "core":
         return
-    sys.path.insert(0, str(HOSTS))
     from root import PATINA, Root, build, cache_dir
 
     rows = []

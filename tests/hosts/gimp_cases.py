@@ -31,6 +31,7 @@ from gi.repository import Babl, Gegl, Gimp, Gio, GLib  # noqa: E402
 sys.path.insert(0, "/opt/patina/core")  # the reference: the core itself, in this Python
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from session_scene import BLUE, GREEN, RED, paint, sample_pixels, session_strokes  # noqa: E402
 
 import patina  # noqa: E402
 from patina.cli import main as patina_cli  # noqa: E402
@@ -51,8 +52,6 @@ SEED = 3
 # GIMP 3.0 gives PDB callers black for an unset colour argument (its own foggify too), so
 # scripts pass the colour: here the job's default.
 STAIN = JOBS["water_stains"].param("color").default
-# Stroke colours of the scribbles layer, in order of first appearance.
-RED, BLUE, GREEN = (0.9, 0.1, 0.1), (0.1, 0.2, 0.9), (0.1, 0.8, 0.2)
 
 
 def read(drawable, x=0, y=0, w=None, h=None, channels=None):
@@ -83,9 +82,7 @@ def write(drawable, array, x=0, y=0):
 def make_image(sample, size, canvas, offset, precision="U8_NON_LINEAR", alpha=False):
     """A canvas-sized RGB image with a ``photo`` layer of ``size`` from a sample at ``offset``."""
     w, h = size
-    pixels = load_sample(sample) if isinstance(sample, str) else sample
-    step = max(1, min(pixels.shape[0] // h, pixels.shape[1] // w))
-    pixels = pixels[::step, ::step][:h, :w, :3].astype(np.float32)
+    pixels = sample_pixels(sample, size)
     if alpha:
         ramp = np.linspace(0.4, 1.0, w, dtype=np.float32)[None, :, None]
         pixels = np.concatenate([pixels, np.broadcast_to(ramp, (h, w, 1))], axis=2)
@@ -513,8 +510,7 @@ def session_case(name, size=(96, 64), method="ip", strokes=None, edits=None):
     for edit in [None, *edits]:
         if edit is not None:
             pixels = read(scribbles, channels=4)
-            x, y, sw, sh, colour = edit
-            pixels[y:y + sh, x:x + sw] = (0, 0, 0, 0) if colour is None else (*colour, 1)
+            paint(pixels, edit)
             write(scribbles, pixels)
         status, message, seconds = run("patina-segment", image, layer, method=method,
                                        seed=SEED)
@@ -544,22 +540,9 @@ def session_cases():
 
 def bench_session(out_path, mode, size, method):
     """For ``benchmarks/bench_hosts.py``: the session case twice in a fresh GIMP, first when
-    the session process has yet to start (a user's first run), then with it running.
-
-    Twenty strokes in two colours, ten over the sky and ten over the lighthouse's roof
-    and dome; then one more over the sky by the dome, as a user corrects a segmentation,
-    and one of the lighthouse's strokes erased.
-    """
-    w, h = size
-
-    def stroke(fx, fy, fw, colour):
-        return (int(w * fx), int(h * fy), max(3, int(w * fw)), 3, colour)
-
-    strokes = [stroke(0.05 + 0.05 * i, 0.1 + 0.035 * i, 0.05, RED) for i in range(10)]
-    strokes += [stroke(fx, fy, 0.03, BLUE) for fx, fy in (
-        (0.75, 0.9), (0.8, 0.85), (0.85, 0.8), (0.9, 0.75), (0.95, 0.7), (0.7, 0.95),
-        (0.88, 0.92), (0.93, 0.88), (0.91, 0.45), (0.96, 0.95))]
-    edits = [stroke(0.72, 0.2, 0.1, RED), stroke(0.91, 0.45, 0.03, None)]
+    the session process has yet to start (a user's first run), then with it running, on
+    :func:`session_scene.session_strokes`' scene."""
+    strokes, edits = session_strokes(size)
     cases = [session_case(f"{label} session process", size, method, strokes, edits)
              for label in ("new", "running")]
     for case in cases:
