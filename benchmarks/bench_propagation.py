@@ -721,9 +721,7 @@ def corrections(data: Path, limit: int | None, seeds: int, names: set[str]) -> N
     ``update()`` with it; for each seed, on every image whose update is a correction.
     """
     rows = []
-    for name, image, labels, trimap in _grabcut_items(data, limit):
-        if names and name not in names:
-            continue
+    for name, image, labels, trimap in _grabcut_items(data, limit, only=names or None):
         strokes = Scribbles(labels, _COLORS)
         for seed in range(seeds):
             partial = Propagator(image, seed=seed).fit(

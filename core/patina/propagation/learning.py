@@ -335,13 +335,13 @@ def learn_head(net: DeepPropNet, cache: FeatureCache, index: np.ndarray, targets
     f_v, f_s = cache(index)
     labels = torch.as_tensor(targets, device=f_v.device)
     if correction:
-        options = replace(options, learning_rate=options.correction_rate)
+        options = replace(options, learning_rate=options.correction_rate,
+                          update_steps=options.correction_steps)
     net.train()
     with one_thread(f_v.device):
         epochs = [_stage(net, net.head_parameters(),
                          lambda batch: net.head(f_v[batch], f_s[batch]), labels, options,
-                         generator, progress,
-                         options.correction_steps if correction else options.update_steps)]
+                         generator, progress, options.update_steps)]
     net.eval()
     return epochs
 
