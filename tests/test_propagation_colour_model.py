@@ -31,7 +31,7 @@ def chest():
     p_object[10:50, 36:50] = 0.02
     probabilities = np.stack([p_object, 1 - p_object], axis=2)
     strokes = np.full((80, 100), -1, np.int32)
-    strokes[15:45, 20] = 0
+    strokes[30, 12:34] = 0  # across the stripes: the stroke has both colours
     strokes[70, 10:90] = 1
     return image, probabilities, strokes, truth
 
@@ -41,12 +41,18 @@ def _fuse(image, strokes, segments=None):
                              smoothness=40.0, segments=segments)
 
 
-def test_colour_models_recover_a_part_the_network_gives_away(chest):
+@pytest.mark.parametrize("start_iterations", [0, 5])
+def test_colour_models_recover_a_part_the_network_gives_away(chest, start_iterations):
+    # From the network's cut or from GrabCut's start: the stroke's white stripes carry
+    # the white part into the object's mixture either way. (From GrabCut's start a
+    # stroke on the orange stripes only would leave the white to the background.)
     image, probabilities, strokes, truth = chest
     fuse = _fuse(image, strokes)
     alone = fuse_with_colour(image, probabilities, strokes, fuse, iterations=0,
+                             start_iterations=start_iterations,
                              rng=np.random.default_rng(0)).labels
     fused = fuse_with_colour(image, probabilities, strokes, fuse,
+                             start_iterations=start_iterations,
                              rng=np.random.default_rng(0)).labels
     part = np.zeros_like(truth)
     part[10:50, 36:50] = True
@@ -86,6 +92,73 @@ def test_each_cut_gets_the_data_term_of_its_maps(chest):
     maps = seen[-1][0]
     np.testing.assert_allclose(maps.sum(axis=2), 1.0, atol=1e-12)
     assert (maps < 1e-4).any()  # the cap is reached: the colour term is confident somewhere
+
+
+@pytest.fixture
+def jacket():
+    """A face stroked as the object above a jacket of its own colour that no stroke
+    covers, on foliage stroked as the background (label 0 here, holding the border);
+    the network extends the face's label over the jacket at p = 0.98."""
+    rng = np.random.default_rng(4)
+    image = np.empty((80, 100, 3), np.float32)
+    image[:] = (0.2, 0.45, 0.15)
+    image[15:45, 35:65] = (0.9, 0.7, 0.6)  # the face
+    image[45:80, 25:75] = (0.55, 0.55, 0.6)  # the jacket
+    image += rng.normal(0, 0.02, image.shape).astype(np.float32)
+    image = np.clip(image, 0, 1)
+    face = np.zeros((80, 100), bool)
+    face[15:45, 35:65] = True
+    jacket = np.zeros_like(face)
+    jacket[45:80, 25:75] = True
+    p_face = np.where(face | jacket, 0.98, 0.02)
+    probabilities = np.stack([1 - p_face, p_face], axis=2)
+    strokes = np.full((80, 100), -1, np.int32)
+    strokes[20:40, 50] = 1
+    strokes[5, 5:95] = strokes[10:70, 8] = 0
+    return image, probabilities, strokes, face, jacket
+
+
+def test_grabcut_start_leaves_an_unstroked_part_of_new_colours_to_the_background(jacket):
+    # Where the alternation starts decides an ambiguous part (module doc): from the
+    # network's cut the jacket's colours join the face's mixture and stay; from GrabCut's
+    # start (unstroked = the border's label) the face's mixture never takes them.
+    image, probabilities, strokes, face, jacket = jacket
+    fuse = _fuse(image, strokes)
+    grid = _fuse(image, strokes)
+    network_start = fuse_with_colour(image, probabilities, strokes, fuse,
+                                     rng=np.random.default_rng(0)).labels
+    grabcut_start = fuse_with_colour(image, probabilities, strokes, fuse, start=grid,
+                                     start_iterations=5, rng=np.random.default_rng(0)).labels
+    assert np.mean(network_start[jacket] == 1) > 0.95
+    assert np.mean(grabcut_start[jacket] == 0) > 0.95
+    assert np.mean(grabcut_start[face] == 1) > 0.95
+    assert np.all(grabcut_start[strokes >= 0] == strokes[strokes >= 0])
+
+
+def test_grabcut_start_cuts_with_the_colour_term_alone_before_the_cuts_with_d(jacket):
+    image, probabilities, strokes, _, _ = jacket
+    fuse = _fuse(image, strokes)
+    starts, cuts = [], []
+
+    def start(maps, *, cost, **options):
+        starts.append(options)
+        return fuse(maps, cost=cost, **options)
+
+    def recording(maps, *, cost, previous=None, **options):
+        cuts.append(previous)
+        return fuse(maps, cost=cost, previous=previous, **options)
+
+    fuse_with_colour(image, probabilities, strokes, recording, start=start, start_iterations=3,
+                     rng=np.random.default_rng(0))
+    assert len(starts) == 3 and starts[0]["previous"] is None
+    assert all(options["previous"] is not None for options in starts[1:])
+    assert len(cuts) == 2 and cuts[0] is None and cuts[1] is not None
+    # An update (a previous fusion) starts from the network's cut resumed from it instead.
+    cuts.clear()
+    last = fuse(probabilities)
+    fuse_with_colour(image, probabilities, strokes, recording, start=start, start_iterations=3,
+                     previous=last, rng=np.random.default_rng(0))
+    assert len(starts) == 3 and len(cuts) == 3 and cuts[0] is last
 
 
 def test_colour_costs_favour_each_labels_own_colours():

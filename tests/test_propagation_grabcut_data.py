@@ -17,20 +17,34 @@ from patina.image import load
 
 ROOT = Path(os.environ.get("PATINA_DATA", "")) / "grabcut"
 NAMES = ["106024", "153077", "banana1"]
+_COLORS = np.array([[1, 0, 0], [0, 0, 1]], np.float32)
 
 pytestmark = pytest.mark.skipif(not os.environ.get("PATINA_DATA") or not ROOT.is_dir(),
                                 reason="PATINA_DATA (the folder with grabcut/) not set")
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_deepprop_alone_fits_its_strokes_and_fusion_keeps_them(name):
+def _case(name):
+    """The image, set 1's stroke labels (0 object, 1 background) and the trimap."""
     from PIL import Image
 
     image = load(next((ROOT / "images").glob(f"{name}.*")))[:, :, :3]
     anno = np.asarray(Image.open(ROOT / "scribbles_set1" / f"{name}-anno.png"))
     labels = np.full(anno.shape, -1, np.int32)
     labels[anno == 1], labels[anno == 2] = 0, 1
-    strokes = Scribbles(labels, np.array([[1, 0, 0], [0, 0, 1]], np.float32))
+    trimap = np.asarray(Image.open(ROOT / "gt_trimap" / f"{name}.png"))
+    return image, labels, trimap[:, :, 0] if trimap.ndim == 3 else trimap
+
+
+def _f1(found, trimap):
+    valid, truth = trimap != 128, trimap == 255
+    tp = np.sum(found & truth & valid)
+    return 2 * tp / max(np.sum(found & valid) + np.sum(truth & valid), 1)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_deepprop_alone_fits_its_strokes_and_fusion_keeps_them(name):
+    image, labels, trimap = _case(name)
+    strokes = Scribbles(labels, _COLORS)
     prop = patina.Propagator(image, refine=False).fit(strokes)
     on = labels >= 0
     alone = prop.predict()
@@ -38,8 +52,24 @@ def test_deepprop_alone_fits_its_strokes_and_fusion_keeps_them(name):
     prop.refine = True
     fused = prop.predict()
     assert np.mean(fused.labels[on] == labels[on]) >= 0.99
-    trimap = np.asarray(Image.open(ROOT / "gt_trimap" / f"{name}.png"))
-    trimap = trimap[:, :, 0] if trimap.ndim == 3 else trimap
     valid = trimap != 128
     accuracy = np.mean((fused.labels == 0)[valid] == (trimap == 255)[valid])
     assert accuracy >= 0.9
+
+
+# Where the default was more than 0.10 F1 below cv2.grabCut before the colour models
+# started as GrabCut's do (an unstroked part of ambiguous colours: a statue's white, a
+# jacket below a stroked face, an ocelot's head in the rock's colours).
+@pytest.mark.parametrize("name", ["24077", "person2", "326038"])
+def test_default_is_within_a_tenth_of_grabcut_on_an_ambiguous_unstroked_part(name):
+    import cv2
+
+    image, labels, trimap = _case(name)
+    fused = patina.segment(image, Scribbles(labels, _COLORS))
+    mask = np.full(labels.shape, cv2.GC_PR_BGD, np.uint8)
+    mask[labels == 0], mask[labels == 1] = cv2.GC_FGD, cv2.GC_BGD
+    cv2.setRNGSeed(0)
+    cv2.grabCut(np.ascontiguousarray(np.round(image[:, :, ::-1] * 255).astype(np.uint8)), mask,
+                None, np.zeros((1, 65)), np.zeros((1, 65)), 5, cv2.GC_INIT_WITH_MASK)
+    grabcut = (mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)
+    assert _f1(fused.labels == 0, trimap) >= _f1(grabcut, trimap) - 0.10

@@ -240,6 +240,8 @@ def test_bad_inputs_raise_input_error(two_squares):
         patina.tone(image, strokes, [1.0])
     with pytest.raises(InputError, match=r"^colour_iterations: expected an integer"):
         patina.segment(image, strokes, colour_iterations=1.5)
+    with pytest.raises(InputError, match=r"^grabcut_iterations: expected"):
+        patina.segment(image, strokes, grabcut_iterations=-1)
     with pytest.raises(InputError, match=r"^network_weight: expected"):
         patina.segment(image, strokes, network_weight=0.0)
 

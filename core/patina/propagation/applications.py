@@ -57,8 +57,9 @@ def segment(image: object, scribbles: object, *, method: str = "deepprop", seed:
         ``progress(fraction, message)``; may raise :class:`patina.Cancelled`.
     **options
         Passed to :class:`Propagator` (``refine``, ``smoothness``,
-        ``colour_iterations``, ``network_weight``, ``superpixel_fraction``,
-        ``lam``, ``postprocess``, ``device``, Algorithm 2's fields, ...).
+        ``colour_iterations``, ``grabcut_iterations``, ``network_weight``,
+        ``superpixel_fraction``, ``lam``, ``postprocess``, ``device``,
+        Algorithm 2's fields, ...).
 
     Returns
     -------

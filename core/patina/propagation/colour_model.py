@@ -11,10 +11,23 @@ cut. Here both are combined, the network's term tempered:
     D_i(k) = w (-ln p_i(k)) - ln GMM_k(I_i) + ln max_j GMM_j(I_i)
 
 (the last term only shifts each pixel's costs; w = 0.3). The mixtures are fitted
-to the fused labels (strokes included), the cut is repeated with D, and the two
-steps alternate as GrabCut's do. D goes to :func:`.graphcut.fuse_labels` as the
-maps exp(-D) normalised per pixel, so the fusion's probability floor caps it as
-it caps -ln p.
+to a labeling (strokes included), the cut is repeated with D, and the two steps
+alternate as GrabCut's do. D goes to :func:`.graphcut.fuse_labels` as the maps
+exp(-D) normalised per pixel, so the fusion's probability floor caps it as it
+caps -ln p.
+
+Where the alternation starts decides where it ends: a part that no stroke
+covers and whose colours are ambiguous (a jacket below a stroked face, an
+ocelot's head in the rock's colours) keeps the label it starts with. A fresh
+fusion starts as GrabCut does (§3.1 of Rother et al.): every unstroked pixel
+the background's (the label the network gives most of the image's border,
+which GrabCut's rectangle leaves out), then colour-only cuts, GrabCut's own
+iterations, so that a label grows from its strokes only as far as its colours
+carry it. On GrabCut-50 with the benchmark's strokes, starting from the
+network's cut instead left 3 of 50 images more than 0.10 F1 below cv2.grabCut
+(0 with this start, seeds 0, 1, 2) at the same mean F1. An update starts from
+the network's cut resumed from the last fusion, as before: it costs a tenth
+of a fresh start.
 
 The mixture of a label is GrabCut's: five components, found by k-means
 (OpenCV's) on a seeded sample of at most 4,000 of the label's pixels, each a
@@ -152,7 +165,8 @@ def _log_mixture(colours: np.ndarray, fit: np.ndarray, components: int,
 
 def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, strokes: np.ndarray,
                      fuse: Callable[..., Fusion], *, iterations: int = 2,
-                     network_weight: float = 0.3, previous: Fusion | None = None,
+                     network_weight: float = 0.3, start: Callable[..., Fusion] | None = None,
+                     start_iterations: int = 0, previous: Fusion | None = None,
                      rng: np.random.Generator, progress: Progress = None) -> Fusion:
     """The fusion of ``probabilities`` alternated with the labels' colour models (module doc).
 
@@ -168,12 +182,20 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
         ``fuse(maps, cost=..., previous=..., progress=...)`` -> Fusion:
         :func:`.graphcut.fuse_labels` with its graph, strokes and options bound.
     iterations : int
-        Colour fits, each followed by a cut; 0 is the network's term alone.
+        Colour fits, each followed by a cut with D; 0 is the network's term alone.
     network_weight : float
         w, the network's term's weight against the colour term.
+    start : callable, optional
+        Like ``fuse``: the cuts of GrabCut's start (the colour term alone), ``fuse``
+        itself when not given.
+    start_iterations : int
+        Colour-only cuts from GrabCut's start before the first cut with D, in a
+        fresh fusion (no ``previous``); 0 starts the colour models from the
+        network's cut instead.
     previous : Fusion, optional
-        The last fusion of this image (an update's), passed to the first cut;
-        each later cut reuses the one before it away from where labels changed.
+        The last fusion of this image (an update's): the colour models start from
+        the network's cut resumed from it; each later cut reuses the one before
+        it away from where labels changed.
     rng : numpy.random.Generator
         Seeds the colour fits.
     progress : callable, optional
@@ -182,31 +204,65 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
     Returns
     -------
     Fusion
-        The last cut's; its ``probabilities`` are the combined maps exp(-D).
+        The last cut's; its ``probabilities`` are the maps its data term came from.
     """
-    steps = iterations + 1
     palette = image if isinstance(image, Palette) else Palette.from_image(image)
     network = data_costs(probabilities)
-    fusion = fuse(probabilities, cost=network, previous=previous,
-                  progress=subrange(progress, 0.0, 1 / steps))
     k = probabilities.shape[2]
-    for step in range(1, steps):
+    labels = None
+    if previous is None and iterations > 0 and start_iterations > 0:
+        # GrabCut's start: the strokes, every other pixel the background's. A label
+        # whose strokes the fusion's grid lost has no colours to fit: no such start.
+        labels = np.where(strokes >= 0, strokes, _background(probabilities))
+        if not _all_present(labels, k):
+            labels = None
+    grabcut = labels is not None
+    steps = iterations + (start_iterations if grabcut else 1)
+    if grabcut:
+        fusion = None
+        for step in range(start_iterations):
+            maps, cost = _colour_maps(colour_costs(palette, labels, k, rng=rng))
+            fusion = (start or fuse)(maps.reshape(probabilities.shape), cost=cost,
+                                     previous=fusion, progress=subrange(
+                                         progress, step / steps, (step + 1) / steps))
+            labels = np.where(strokes >= 0, strokes, fusion.labels)
+        fusion = None  # the first cut with D is a fresh one (not a grid cut's resumption)
+    else:
+        fusion = fuse(probabilities, cost=network, previous=previous,
+                      progress=subrange(progress, 0.0, 1 / steps))
         labels = np.where(strokes >= 0, strokes, fusion.labels)
-        present = np.bincount(labels.ravel(), minlength=k) > 0
-        if not present.all():
+    for step in range(steps - iterations, steps):
+        if not _all_present(labels, k):
             break  # a label the cut removed everywhere has no colours to fit
         # In place where it can be: each new (H W, K) array pays its page faults.
         data = colour_costs(palette, labels, k, rng=rng)
         data += network_weight * network
-        data -= _row_min(data)
-        maps = np.negative(data)
-        np.exp(maps, out=maps)
-        total = _label_sum(maps)[:, None]
-        maps /= total
-        # The maps' data term, -ln(exp(-D) / total) capped as data_costs caps -ln p, from D
-        # itself: a log of one plane instead of one per label, and no clip.
-        data += np.log(total)
-        fusion = fuse(maps.reshape(probabilities.shape),
-                      cost=np.minimum(data, -np.log(_FLOOR), out=data), previous=fusion,
+        maps, cost = _colour_maps(data)
+        fusion = fuse(maps.reshape(probabilities.shape), cost=cost, previous=fusion,
                       progress=subrange(progress, step / steps, (step + 1) / steps))
+        labels = np.where(strokes >= 0, strokes, fusion.labels)
     return fusion
+
+
+def _colour_maps(data: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The maps exp(-D) normalised per pixel, and their data term (-ln of them, capped as
+    :func:`.graphcut.data_costs` caps -ln p), from D ((H W, K), overwritten)."""
+    data -= _row_min(data)
+    maps = np.negative(data)
+    np.exp(maps, out=maps)
+    total = _label_sum(maps)[:, None]
+    maps /= total
+    # From D itself: a log of one plane instead of one per label, and no clip.
+    data += np.log(total)
+    return maps, np.minimum(data, -np.log(_FLOOR), out=data)
+
+
+def _all_present(labels: np.ndarray, k: int) -> bool:
+    return bool((np.bincount(labels.ravel(), minlength=k) > 0).all())
+
+
+def _background(probabilities: np.ndarray) -> int:
+    """The label the maps give most of the image's border pixels."""
+    labels = np.argmax(probabilities, axis=2)
+    border = np.concatenate([labels[0], labels[-1], labels[1:-1, 0], labels[1:-1, -1]])
+    return int(np.bincount(border, minlength=probabilities.shape[2]).argmax())

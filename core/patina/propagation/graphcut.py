@@ -211,7 +211,8 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
         superpixels whose label or strokes changed; elsewhere the previous
         pixel labels stay (their band's data terms moved, but not enough to
         change a superpixel's label). With two labels the pixel cut's max-flow
-        starts from the previous one's flow (the same labels as from zero).
+        starts from the previous one's flow (the same labels as from zero); so
+        does a cut on the whole grid from a previous one on the grid.
     sweeps : int
         Alpha-expansion sweeps over the labels (K > 2 only).
     cost : (H W, K) ndarray of float64, optional
@@ -230,10 +231,20 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
     cost[fixed] = (smoothness * graph.degree[fixed, None] + 2 * -np.log(_FLOOR)) * (
         np.arange(k)[None] != flat[fixed, None])
     if segments is None:
-        labels = _potts(cost, graph.first, graph.second, smoothness * graph.weight, None,
-                        sweeps)
+        pair = smoothness * graph.weight
+        flow = None
+        if k == 2:
+            # Only the data terms differ from a previous grid cut's (GrabCut's iterations):
+            # its flow is where this max-flow starts, as in the band below.
+            start = previous.flow if previous is not None and previous.coarse is None \
+                and previous.probabilities.shape == probabilities.shape else None
+            x, flow = _min_cut(cost[:, 0], cost[:, 1], graph.first, graph.second, pair, pair,
+                               start)
+            labels, flow = x.astype(np.int64), flow.astype(np.float32)
+        else:
+            labels = _potts(cost, graph.first, graph.second, pair, None, sweeps)
         report(progress, 1.0, "graph cut")
-        return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes)
+        return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes, flow=flow)
     seg = segments.ravel()
     count = int(seg.max()) + 1
     reuse = previous is not None and previous.coarse is not None and \

@@ -175,6 +175,12 @@ class Propagator:
     colour_iterations : int
         Colour-model fits alternated with the cut (GrabCut's iterations); 0
         fuses the network's maps alone.
+    grabcut_iterations : int
+        Colour-only cuts from GrabCut's start (every unstroked pixel the
+        background's) that give a fresh fusion's colour models their first
+        labels (:mod:`.colour_model`); on the pixel grid with two labels, on
+        the superpixels with more (each cut is then 2 K max-flows). 0 starts
+        them from the network's cut, as an update does.
     network_weight : float
         The weight of the network's -ln p against the colour models' term.
     fusion_pixels : int
@@ -199,9 +205,9 @@ class Propagator:
                  device: str = "auto", superpixel_fraction: float | None = 0.01,
                  lam: float = 5.0, postprocess: bool = True, refine: bool = True,
                  smoothness: float = 40.0, colour_iterations: int = 2,
-                 network_weight: float = 0.3, fusion_pixels: int = 400_000,
-                 learning: LearningOptions | None = None, sigma_c: float = 5.0,
-                 sigma_s: float = 1.0, **learning_options):
+                 grabcut_iterations: int = 5, network_weight: float = 0.3,
+                 fusion_pixels: int = 400_000, learning: LearningOptions | None = None,
+                 sigma_c: float = 5.0, sigma_s: float = 1.0, **learning_options):
         # Measured peak of segment() at its defaults: about 1.5 kB per pixel (features,
         # superpixels, graph cut, smoothing), so refuse up front what cannot fit.
         colour, alpha = split_alpha(as_image(image, "image", channels=(1, 3, 4),
@@ -221,6 +227,8 @@ class Propagator:
         self.smoothness = check_number(smoothness, "smoothness", 0)
         self.colour_iterations = int(check_number(colour_iterations, "colour_iterations", 0,
                                                   integer=True))
+        self.grabcut_iterations = int(check_number(grabcut_iterations, "grabcut_iterations", 0,
+                                                   integer=True))
         self.network_weight = check_number(network_weight, "network_weight", 0, low_open=True)
         self.fusion_pixels = int(check_number(fusion_pixels, "fusion_pixels", 1, integer=True))
         self.sigma_c = check_number(sigma_c, "sigma_c", 0, low_open=True)
@@ -319,19 +327,25 @@ class Propagator:
     def _fuse(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Graph-cut labels from the maps (:mod:`.graphcut`), made soft masks at full size."""
         strokes = self.scribbles.labels
-        made_with = (self.smoothness, self.colour_iterations, self.network_weight)
+        made_with = (self.smoothness, self.colour_iterations, self.grabcut_iterations,
+                     self.network_weight)
         if self._fusion is None or self._fused_with != made_with:
             # A predict() with nothing changed since the last one keeps its labels: the
             # colour models' alternation, resumed, would move them on (colour_model).
             segments = self.segments
             small = self._to_fusion(strokes, cv2.INTER_NEAREST)
-            fuse = functools.partial(fuse_labels, strokes=small, graph=self.graph,
-                                     smoothness=self.smoothness,
-                                     segments=None if segments is None else self._to_fusion(
-                                         segments, cv2.INTER_NEAREST))
+            grid = functools.partial(fuse_labels, strokes=small, graph=self.graph,
+                                     smoothness=self.smoothness)
+            fuse = grid if segments is None else functools.partial(
+                grid, segments=self._to_fusion(segments, cv2.INTER_NEAREST))
+            # GrabCut's start on the pixel grid (its superpixels' cut scored F1 0.878 against
+            # 0.883 on GrabCut-50, with an image 0.14 below cv2.grabCut); with more labels a
+            # grid cut is 2 K max-flows, the superpixels' a fraction of one.
             self._fusion = fuse_with_colour(self.palette, self._to_fusion(z, cv2.INTER_AREA),
                                             small, fuse, iterations=self.colour_iterations,
                                             network_weight=self.network_weight,
+                                            start=grid if z.shape[2] == 2 else fuse,
+                                            start_iterations=self.grabcut_iterations,
                                             previous=self._fusion,
                                             rng=np.random.default_rng(self.seed),
                                             progress=progress)
