@@ -483,19 +483,27 @@ def _fuse_from(prop: Propagator, z: np.ndarray, smoothness: float, band: float |
                        band=band or 0.5).labels
 
 
-def _fuse_colour(prop: Propagator, z: np.ndarray, iterations: int, weight: float = 0.3
-                 ) -> np.ndarray:
-    """The default fusion's labels with other colour-model settings."""
+def _fuse_colour(prop: Propagator, z: np.ndarray, iterations: int, weight: float = 0.3,
+                 start: int = 0, grid: bool = True) -> np.ndarray:
+    """The default fusion's labels with other colour-model settings (``start``: GrabCut's
+    start's colour-only cuts, on the pixel grid or the superpixels)."""
     import functools
 
     from patina.propagation.colour_model import fuse_with_colour
     from patina.propagation.graphcut import fuse_labels
 
     strokes = prop.scribbles.labels
-    fuse = functools.partial(fuse_labels, strokes=strokes, graph=prop.graph,
-                             smoothness=prop.smoothness, segments=prop.segments)
+    on_grid = functools.partial(fuse_labels, strokes=strokes, graph=prop.graph,
+                                smoothness=prop.smoothness)
+    fuse = functools.partial(on_grid, segments=prop.segments)
     return fuse_with_colour(prop.image, z, strokes, fuse, iterations=iterations,
-                            network_weight=weight, rng=np.random.default_rng(prop.seed)).labels
+                            network_weight=weight, start=on_grid if grid else fuse,
+                            start_iterations=start,
+                            rng=np.random.default_rng(prop.seed)).labels
+
+
+def _connected(prop: Propagator, labels: np.ndarray, gap: int) -> np.ndarray:
+    return connect_to_strokes(labels, prop.scribbles.labels, 2, gap=gap)
 
 
 _FUSION = [
@@ -512,13 +520,19 @@ _FUSION = [
     ("+ colour models, 1 iteration", lambda prop, z: _fuse_colour(prop, z, 1)),
     ("+ colour models, 3 iterations", lambda prop, z: _fuse_colour(prop, z, 3)),
     ("+ colour models, network weight 0.5", lambda prop, z: _fuse_colour(prop, z, 2, 0.5)),
-    ("+ colour models, 2 iterations, network weight 0.3 (last session's default)",
+    ("+ colour models, 2 iterations, network weight 0.3, from the network's cut",
      lambda prop, z: _fuse_colour(prop, z, 2)),
-    ("+ each label's regions connected to its strokes, gap 0",
-     lambda prop, z: connect_to_strokes(_fuse_colour(prop, z, 2), prop.scribbles.labels, 2)),
+    ("+ each label's regions connected to its strokes across seams (last session's default)",
+     lambda prop, z: _connected(prop, _fuse_colour(prop, z, 2), prop.seam_gap)),
+    ("colour models from GrabCut's start, 3 colour-only cuts on the pixel grid, connected",
+     lambda prop, z: _connected(prop, _fuse_colour(prop, z, 2, start=3), prop.seam_gap)),
+    ("colour models from GrabCut's start, 5 colour-only cuts on the superpixels, connected",
+     lambda prop, z: _connected(prop, _fuse_colour(prop, z, 2, start=5, grid=False),
+                                prop.seam_gap)),
+    ("colour models from GrabCut's start, 5 colour-only cuts on the pixel grid",
+     lambda prop, z: _fuse_colour(prop, z, 2, start=5)),
     ("+ connected across seams up to a superpixel's side (default)",
-     lambda prop, z: connect_to_strokes(_fuse_colour(prop, z, 2), prop.scribbles.labels, 2,
-                                        gap=prop.seam_gap)),
+     lambda prop, z: _connected(prop, _fuse_colour(prop, z, 2, start=5), prop.seam_gap)),
     ("cv2.grabCut from the strokes (peer)", lambda prop, z: ~_grabcut(prop.image,
                                                                       prop.scribbles.labels)),
 ]

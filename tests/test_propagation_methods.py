@@ -193,15 +193,16 @@ def test_large_images_are_fused_and_segmented_on_a_reduced_grid(two_squares):
 
 def test_the_reduced_grid_starts_above_the_grabcut_images_size():
     # 640 x 480 (the largest GrabCut image) is fused and segmented at its own size, at 1 %
-    # superpixels; above 400,000 pixels the grid shrinks to 400,000 and SLIC is asked for
+    # superpixels; above 307,200 pixels the grid shrinks to 307,200 and SLIC is asked for
     # 4,000 superpixels (its grid of seeds gives about as many), scaled back to the image.
     small = patina.Propagator(np.zeros((480, 640, 3), np.float32))
     assert small.fusion_scale == 1.0
+    assert patina.Propagator(np.zeros((481, 640, 3), np.float32)).fusion_scale < 1.0
     rng = np.random.default_rng(0)
     image = cv2.resize(rng.random((70, 100, 3)).astype(np.float32), (1000, 700))
     large = patina.Propagator(image)
     h, w = large.graph.shape
-    assert 390_000 <= h * w <= 400_000
+    assert 300_000 <= h * w <= 307_200
     assert large.segments.shape == (700, 1000)
     assert 3_600 <= large.segments.max() + 1 <= 4_400
 

@@ -38,10 +38,10 @@ def superpixels(image: np.ndarray, fraction: float = 0.01, iterations: int = 10,
     iterations : int
         SLIC iterations.
     max_count : int
-        Budget cap on the number of superpixels (4,000 is 1 % of the fusion's
-        grid of at most 400,000 pixels, 0.19 % of 1800 x 1200): evaluating the
-        network at the centres dominates on large images. Below 400,000 pixels
-        (the GrabCut images, 640 x 480 at most) 1 % never reaches it; on those
+        Budget cap on the number of superpixels (4,000 is 1.3 % of the fusion's
+        grid of at most 307,200 pixels, 0.19 % of 1800 x 1200): evaluating the
+        network at the centres dominates on large images. On the GrabCut images
+        (640 x 480 at most) 1 % never reaches it; on those
         images upscaled 2.6 times (10 of them, 1.2-1.9 Mpx), 4,000 and 6,000
         superpixels gave the same F1 within noise (0.780 and 0.773).
 

@@ -185,11 +185,12 @@ class Propagator:
         The weight of the network's -ln p against the colour models' term.
     fusion_pixels : int
         Larger images are fused at a reduced size (area-averaged maps, the
-        labels scaled back and the soft masks made at full size). 400,000 is
-        above every GrabCut image (640 x 480 at most), whose results it leaves
-        as they were; on those images upscaled 2.6 times (10 of them), 400,000
-        scored as 600,000 (F1 0.790 and 0.780, 4,000 superpixels) with predict()
-        taking a third less time.
+        labels scaled back and the soft masks made at full size). 307,200 is a
+        VGA frame, the largest GrabCut image (640 x 480), whose results it
+        leaves as they were. On those images upscaled 2.6 times (10 of them),
+        400,000 had scored as 600,000 (F1 0.790 and 0.780, 4,000 superpixels)
+        with predict() taking a third less time; with GrabCut's start on the
+        grid, 400,000 took 5.1 s at 1800 x 1200 (the benchmark's target: 5 s).
     learning : LearningOptions, optional
         Algorithm 2's parameters; keyword overrides of its fields are accepted too.
     sigma_c, sigma_s : float
@@ -206,7 +207,7 @@ class Propagator:
                  lam: float = 5.0, postprocess: bool = True, refine: bool = True,
                  smoothness: float = 40.0, colour_iterations: int = 2,
                  grabcut_iterations: int = 5, network_weight: float = 0.3,
-                 fusion_pixels: int = 400_000, learning: LearningOptions | None = None,
+                 fusion_pixels: int = 307_200, learning: LearningOptions | None = None,
                  sigma_c: float = 5.0, sigma_s: float = 1.0, **learning_options):
         # Measured peak of segment() at its defaults: about 1.5 kB per pixel (features,
         # superpixels, graph cut, smoothing), so refuse up front what cannot fit.
