@@ -135,7 +135,7 @@ def test_grabcut_start_leaves_an_unstroked_part_of_new_colours_to_the_background
     assert np.all(grabcut_start[strokes >= 0] == strokes[strokes >= 0])
 
 
-def test_grabcut_start_cuts_with_the_colour_term_alone_before_the_cuts_with_d(jacket):
+def test_grabcut_start_cuts_with_the_colour_term_alone_and_an_update_resumes(jacket):
     image, probabilities, strokes, _, _ = jacket
     fuse = _fuse(image, strokes)
     starts, cuts = [], []
@@ -153,12 +153,17 @@ def test_grabcut_start_cuts_with_the_colour_term_alone_before_the_cuts_with_d(ja
     assert len(starts) == 3 and starts[0]["previous"] is None
     assert all(options["previous"] is not None for options in starts[1:])
     assert len(cuts) == 2 and cuts[0] is None and cuts[1] is not None
-    # An update (a previous fusion) starts from the network's cut resumed from it instead.
+    # An update (a previous fusion) resumes from its labels: no start, no network's cut;
+    # without a start it begins with the network's cut resumed from it.
     cuts.clear()
     last = fuse(probabilities)
     fuse_with_colour(image, probabilities, strokes, recording, start=start, start_iterations=3,
                      previous=last, rng=np.random.default_rng(0))
-    assert len(starts) == 3 and len(cuts) == 3 and cuts[0] is last
+    assert len(starts) == 3 and len(cuts) == 2 and cuts[0] is last
+    cuts.clear()
+    fuse_with_colour(image, probabilities, strokes, recording, previous=last,
+                     rng=np.random.default_rng(0))
+    assert len(cuts) == 3 and cuts[0] is last
 
 
 def test_colour_costs_favour_each_labels_own_colours():

@@ -25,9 +25,11 @@ which GrabCut's rectangle leaves out), then colour-only cuts, GrabCut's own
 iterations, so that a label grows from its strokes only as far as its colours
 carry it. On GrabCut-50 with the benchmark's strokes, starting from the
 network's cut instead left 3 of 50 images more than 0.10 F1 below cv2.grabCut
-(0 with this start, seeds 0, 1, 2) at the same mean F1. An update starts from
-the network's cut resumed from the last fusion, as before: it costs a tenth
-of a fresh start.
+(0 with this start, seeds 0, 1, 2) at the same mean F1. An update resumes from
+the last fusion's labels (the edited strokes on them), in the basin GrabCut's
+start chose, at a tenth of a fresh start's time: with one stroke added there,
+F1 0.890 and 0.994 of the pixels labelled as a fresh fit labels them, against
+0.876 and 0.975 when it started from the network's cut.
 
 The mixture of a label is GrabCut's: five components, found by k-means
 (OpenCV's) on a seeded sample of at most 4,000 of the label's pixels, each a
@@ -191,10 +193,11 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
     start_iterations : int
         Colour-only cuts from GrabCut's start before the first cut with D, in a
         fresh fusion (no ``previous``); 0 starts the colour models from the
-        network's cut instead.
+        network's cut instead (fresh, or resumed from ``previous``).
     previous : Fusion, optional
-        The last fusion of this image (an update's): the colour models start from
-        the network's cut resumed from it; each later cut reuses the one before
+        The last fusion of this image (an update's): with ``start_iterations``
+        the colour models start from its labels (the strokes on them), without
+        from the network's cut resumed from it; each cut reuses the one before
         it away from where labels changed.
     rng : numpy.random.Generator
         Seeds the colour fits.
@@ -227,6 +230,12 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
                                          progress, step / steps, (step + 1) / steps))
             labels = np.where(strokes >= 0, strokes, fusion.labels)
         fusion = None  # the first cut with D is a fresh one (not a grid cut's resumption)
+    elif previous is not None and start_iterations > 0 and iterations > 0:
+        # An update resumes where the last fusion ended, in the basin GrabCut's start chose
+        # (the network's cut first would undo that choice: module doc).
+        steps = iterations
+        fusion = previous
+        labels = np.where(strokes >= 0, strokes, previous.labels)
     else:
         fusion = fuse(probabilities, cost=network, previous=previous,
                       progress=subrange(progress, 0.0, 1 / steps))

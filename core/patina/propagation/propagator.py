@@ -179,8 +179,9 @@ class Propagator:
         Colour-only cuts from GrabCut's start (every unstroked pixel the
         background's) that give a fresh fusion's colour models their first
         labels (:mod:`.colour_model`); on the pixel grid with two labels, on
-        the superpixels with more (each cut is then 2 K max-flows). 0 starts
-        them from the network's cut, as an update does.
+        the superpixels with more (each cut is then 2 K max-flows); an update
+        resumes from the last fusion's labels. 0 starts both from the
+        network's cut.
     network_weight : float
         The weight of the network's -ln p against the colour models' term.
     fusion_pixels : int
