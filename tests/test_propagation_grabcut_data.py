@@ -62,14 +62,10 @@ def test_deepprop_alone_fits_its_strokes_and_fusion_keeps_them(name):
 # jacket below a stroked face, an ocelot's head in the rock's colours).
 @pytest.mark.parametrize("name", ["24077", "person2", "326038"])
 def test_default_is_within_a_tenth_of_grabcut_on_an_ambiguous_unstroked_part(name):
-    import cv2
+    from patina.commands.propagate import _grabcut  # the demo's peer: labels > 0 against 0
 
     image, labels, trimap = _case(name)
     fused = patina.segment(image, Scribbles(labels, _COLORS))
-    mask = np.full(labels.shape, cv2.GC_PR_BGD, np.uint8)
-    mask[labels == 0], mask[labels == 1] = cv2.GC_FGD, cv2.GC_BGD
-    cv2.setRNGSeed(0)
-    cv2.grabCut(np.ascontiguousarray(np.round(image[:, :, ::-1] * 255).astype(np.uint8)), mask,
-                None, np.zeros((1, 65)), np.zeros((1, 65)), 5, cv2.GC_INIT_WITH_MASK)
-    grabcut = (mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)
+    swapped = np.where(labels >= 0, 1 - labels, -1)  # the object label 1, the background 0
+    grabcut = _grabcut(image, Scribbles(swapped, _COLORS[::-1])) == 1
     assert _f1(fused.labels == 0, trimap) >= _f1(grabcut, trimap) - 0.10

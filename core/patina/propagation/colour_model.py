@@ -272,6 +272,7 @@ def _all_present(labels: np.ndarray, k: int) -> bool:
 
 def _background(probabilities: np.ndarray) -> int:
     """The label the maps give most of the image's border pixels."""
-    labels = np.argmax(probabilities, axis=2)
-    border = np.concatenate([labels[0], labels[-1], labels[1:-1, 0], labels[1:-1, -1]])
-    return int(np.bincount(border, minlength=probabilities.shape[2]).argmax())
+    border = np.concatenate([probabilities[0], probabilities[-1], probabilities[1:-1, 0],
+                             probabilities[1:-1, -1]])  # (border pixels, K): no argmax inside
+    return int(np.bincount(np.argmax(border, axis=1),
+                           minlength=probabilities.shape[2]).argmax())

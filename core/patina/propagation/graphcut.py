@@ -158,9 +158,10 @@ class Fusion:
         superpixels: each one's superpixel pair, the pairs' endpoints and the
         edges' weights), built once per image.
     flow : (E,) ndarray of float32 or None
-        The maximum flow of the last two-label cut in a boundary band on each
-        pixel edge (``graph.first`` -> ``graph.second``, in nats; an earlier
-        cut's off that band), where the next fusion's band cut starts.
+        The maximum flow of the last two-label cut on each pixel edge
+        (``graph.first`` -> ``graph.second``, in nats): of a cut on the whole
+        grid, or of one in a boundary band (an earlier cut's off that band),
+        where the next fusion's cut starts.
     """
 
     labels: np.ndarray
@@ -231,18 +232,12 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
     cost[fixed] = (smoothness * graph.degree[fixed, None] + 2 * -np.log(_FLOOR)) * (
         np.arange(k)[None] != flat[fixed, None])
     if segments is None:
-        pair = smoothness * graph.weight
-        flow = None
-        if k == 2:
-            # Only the data terms differ from a previous grid cut's (GrabCut's iterations):
-            # its flow is where this max-flow starts, as in the band below.
-            start = previous.flow if previous is not None and previous.coarse is None \
-                and previous.probabilities.shape == probabilities.shape else None
-            x, flow = _min_cut(cost[:, 0], cost[:, 1], graph.first, graph.second, pair, pair,
-                               start)
-            labels, flow = x.astype(np.int64), flow.astype(np.float32)
-        else:
-            labels = _potts(cost, graph.first, graph.second, pair, None, sweeps)
+        # Only the data terms differ from a previous grid cut's (GrabCut's iterations): its
+        # flow is where this max-flow starts, as in the band below.
+        start = previous.flow if previous is not None and previous.coarse is None \
+            and previous.probabilities.shape == probabilities.shape else None
+        labels, flow = _potts(cost, graph.first, graph.second, smoothness * graph.weight,
+                              None, sweeps, start)
         report(progress, 1.0, "graph cut")
         return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes, flow=flow)
     seg = segments.ravel()
@@ -250,7 +245,7 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
     reuse = previous is not None and previous.coarse is not None and \
         previous.probabilities.shape == probabilities.shape
     edges = previous.edges if reuse else _superpixel_edges(graph, seg, count)
-    coarse = _potts(*_contract(cost, smoothness, seg, count, edges), None, sweeps)
+    coarse, _ = _potts(*_contract(cost, smoothness, seg, count, edges), None, sweeps)
     labels = coarse[seg]
     report(progress, 0.3, "graph cut on superpixels")
     radius = band * np.sqrt(h * w / count)
@@ -264,18 +259,15 @@ def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGrap
     flow = previous.flow if reuse else None
     if inside.any():
         sub, first, second, pair, both = _restrict(cost, graph, smoothness, labels, inside)
-        if k == 2:
-            # The last cut's flow on these edges is a flow of this graph too (only the data
-            # terms moved): from it, the max-flow finds the same cut in about half the time
-            # (an update's cuts and each colour iteration's, benchmarks' speed).
-            x, band_flow = _min_cut(sub[:, 0], sub[:, 1], first, second, pair, pair,
-                                    None if flow is None else flow[both])
-            # float32: a few megabytes per fusion kept, precise enough for a start.
+        # The last cut's flow on these edges is a flow of this graph too (only the data terms
+        # moved): from it, the max-flow finds the same cut in about half the time (an
+        # update's cuts and each colour iteration's, benchmarks' speed).
+        x, band_flow = _potts(sub, first, second, pair, labels[inside], sweeps,
+                              None if flow is None else flow[both])
+        if band_flow is not None:
             flow = np.zeros(len(graph.first), np.float32) if flow is None else flow.copy()
             flow[both] = band_flow
-            labels[inside] = x
-        else:
-            labels[inside] = _potts(sub, first, second, pair, labels[inside], sweeps)
+        labels[inside] = x
     report(progress, 1.0, "graph cut in the boundary band")
     return Fusion(labels.reshape(h, w).astype(np.int32), probabilities, strokes, coarse, edges,
                   flow)
@@ -348,19 +340,23 @@ def _restrict(cost: np.ndarray, graph: PixelGraph, smoothness: float, labels: np
 
 
 def _potts(cost: np.ndarray, first: np.ndarray, second: np.ndarray, pair: np.ndarray,
-           labels: np.ndarray | None, sweeps: int) -> np.ndarray:
+           labels: np.ndarray | None, sweeps: int, flow: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray | None]:
     """Labels of the Potts energy sum_i cost_i(f_i) + sum_e pair_e [f_first != f_second].
 
-    One exact cut for two labels; alpha-expansion moves for more, from
-    ``labels`` (or each node's cheapest label).
+    One exact cut for two labels, its max-flow started from ``flow`` (an earlier
+    cut's on the same edges), returned with the labels as float32 (a few
+    megabytes a fusion keeps, precise enough for a start); alpha-expansion moves
+    for more, from ``labels`` (or each node's cheapest label), and no flow.
     """
     k = cost.shape[1]
     if k == 2:
-        return _min_cut(cost[:, 0], cost[:, 1], first, second, pair, pair)[0].astype(np.int64)
+        x, flow = _min_cut(cost[:, 0], cost[:, 1], first, second, pair, pair, flow)
+        return x.astype(np.int64), flow.astype(np.float32)
     labels = np.argmin(cost, axis=1) if labels is None else labels.copy()
     for move in range(sweeps * k):
         labels = _expand(labels, move % k, cost, first, second, pair)
-    return labels
+    return labels, None
 
 
 def _expand(labels: np.ndarray, alpha: int, cost: np.ndarray, i: np.ndarray, j: np.ndarray,

@@ -340,9 +340,9 @@ class Propagator:
                                      smoothness=self.smoothness)
             fuse = grid if segments is None else functools.partial(
                 grid, segments=self._to_fusion(segments, cv2.INTER_NEAREST))
-            # GrabCut's start on the pixel grid (its superpixels' cut scored F1 0.878 against
-            # 0.883 on GrabCut-50, with an image 0.14 below cv2.grabCut); with more labels a
-            # grid cut is 2 K max-flows, the superpixels' a fraction of one.
+            # GrabCut's start on the pixel grid (on the superpixels it scored F1 0.867 against
+            # 0.886 on GrabCut-50, benchmarks' ablation); with more labels a grid cut is 2 K
+            # max-flows, the superpixels' a fraction of one.
             self._fusion = fuse_with_colour(self.palette, self._to_fusion(z, cv2.INTER_AREA),
                                             small, fuse, iterations=self.colour_iterations,
                                             network_weight=self.network_weight,
