@@ -212,8 +212,9 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
     palette = image if isinstance(image, Palette) else Palette.from_image(image)
     network = data_costs(probabilities)
     k = probabilities.shape[2]
+    colour_start = iterations > 0 and start_iterations > 0
     labels = None
-    if previous is None and iterations > 0 and start_iterations > 0:
+    if previous is None and colour_start:
         # GrabCut's start: the strokes, every other pixel the background's. A label
         # whose strokes the fusion's grid lost has no colours to fit: no such start.
         labels = np.where(strokes >= 0, strokes, _background(probabilities))
@@ -230,7 +231,7 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
                                          progress, step / steps, (step + 1) / steps))
             labels = np.where(strokes >= 0, strokes, fusion.labels)
         fusion = None  # the first cut with D is a fresh one (not a grid cut's resumption)
-    elif previous is not None and start_iterations > 0 and iterations > 0:
+    elif previous is not None and colour_start:
         # An update resumes where the last fusion ended, in the basin GrabCut's start chose
         # (the network's cut first would undo that choice: module doc).
         steps = iterations
