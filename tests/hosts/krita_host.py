@@ -37,8 +37,10 @@ def install(root: Root, module: str) -> None:
              f"enable_in_kritarc(Path('{KRITARC}'), '{CASES_PLUGIN}')")
 
 
-def run_krita(root: Root, env: dict[str, str], timeout: float = 600):
-    """Start Krita under ``xvfb-run -a`` with ``env``; it quits when the startup module ends it."""
+def run_krita(root: Root, env: dict[str, str], timeout: float = 600,
+              files: tuple[str, ...] = ()):
+    """Start Krita under ``xvfb-run -a`` with ``env`` (and ``files`` to open, paths in the root);
+    it quits when the startup module ends it."""
     return root.run("timeout", str(int(timeout)), "xvfb-run", "-a", "-s",
-                    "-screen 0 1280x800x24", "krita", "--nosplash",
+                    "-screen 0 1280x800x24", "krita", "--nosplash", *files,
                     env=env, timeout=timeout + 30, check=False)

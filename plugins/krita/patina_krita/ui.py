@@ -219,18 +219,23 @@ class PatinaExtension(Extension):
         pass
 
     def createActions(self, window) -> None:
+        main = window.qwindow()
         menu_action = window.createAction(MENU_ID, "Patina", "tools")
-        menu = QMenu("Patina", window.qwindow())
+        menu = QMenu("Patina", main)
         menu_action.setMenu(menu)
         for job in hosts.JOBS.values():
             action = window.createAction(hosts.action_name(job), job.label + "...",
                                          f"tools/{MENU_ID}")
             action.setToolTip(job.help)
-            action.triggered.connect(lambda _=False, name=job.name: self.show_job(window, name))
+            # The Window that createActions gets is a wrapper Krita may delete once the call
+            # returns (a session started with a file): keep its main window, whose docker the
+            # action shows (the active window may be another one).
+            action.triggered.connect(lambda _=False, name=job.name: self.show_job(main, name))
 
     @staticmethod
-    def show_job(window, name: str) -> None:
-        found = docker(window)
+    def show_job(main_window, name: str) -> None:
+        """Show job ``name`` in the Patina docker of ``main_window`` (a QMainWindow)."""
+        found = main_window.findChild(PatinaDocker)
         if found is not None:
             found.choose(name)
 

@@ -1,0 +1,75 @@
+"""Inside Krita (startup module): Tools > Patina's actions driven from the menu bar.
+
+``test_krita_menu.py`` starts Krita with a file or without one. Once the first
+window exists this module takes the Tools menu of the window's menu bar, its
+Patina submenu and a job's entry and triggers it as a click would; then it opens
+a second window and does the same there. It records, for each, the job the
+window's Patina docker then shows, whether the docker is visible, and every
+exception that reached Python's excepthook (what Krita shows as "Script error"),
+in the JSON file ``PATINA_KRITA_MENU`` names, and quits.
+"""
+
+import json
+import os
+import sys
+import traceback
+
+from krita import Krita
+from PyQt5.QtCore import QTimer
+from PyQt5.QtWidgets import QApplication
+
+#: The entries to click, by the job they open.
+CLICKS = ("segment", "water_stains")
+
+
+def _submenu(actions, name):
+    return next(a for a in actions if a.objectName() == name).menu()
+
+
+def click(window, job):
+    """Trigger Tools > Patina > the job's entry in ``window``'s menu bar; what it showed."""
+    tools = _submenu(window.qwindow().menuBar().actions(), "tools")
+    patina = _submenu(tools.actions(), "patina")
+    entry = next(a for a in patina.actions() if a.objectName() == f"patina_{job}")
+    entry.trigger()
+    QApplication.processEvents()
+    import patina_krita
+
+    docker = patina_krita.docker(window)
+    return {"job": job, "label": entry.text(), "shown": docker.jobs.currentData(),
+            "visible": docker.isVisible()}
+
+
+def main(out):
+    errors = []
+    sys.excepthook = lambda *exc: errors.append("".join(traceback.format_exception(*exc)))
+    app = Krita.instance()
+    report = {"windows": [], "errors": errors, "documents": len(app.documents())}
+
+    def in_window(window):
+        for job in CLICKS:
+            try:
+                report["windows"].append(click(window, job))
+            except Exception:
+                errors.append(traceback.format_exc())
+
+    def second():
+        window = app.openWindow()
+        window.qwindow().show()
+        QApplication.processEvents()
+        QTimer.singleShot(1000, lambda: finish(window))
+
+    def finish(window):
+        in_window(window)
+        with open(out, "w") as f:
+            json.dump(report, f, indent=1)
+        os._exit(0)
+
+    in_window(app.activeWindow())
+    QTimer.singleShot(500, second)
+
+
+def start():
+    out = os.environ["PATINA_KRITA_MENU"]
+    Krita.instance().notifier().windowCreated.connect(
+        lambda: QTimer.singleShot(1500, lambda: main(out)))

@@ -1,0 +1,44 @@
+"""Tools > Patina in a real Krita 5.2.9 (Debian 13 root, Xvfb at 1280 x 800), driven from the
+menu bar: each entry opens its job in the window's Patina docker, with no script error, in a
+session started with a file, in one started without, and in a second window opened later.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from krita_host import install, run_krita
+from PIL import Image
+from root import Root, build
+
+PHOTO = "/tmp/patina-menu-photo.png"
+CLICKS = ("segment", "water_stains")
+
+
+@pytest.fixture(scope="module")
+def menu_root():
+    with Root(build()) as opened:
+        opened.install_patina()
+        opened.set_in_process(True)
+        install(opened, "krita_menu")
+        ramp = np.linspace(0, 255, 64 * 48 * 3).reshape(48, 64, 3).astype(np.uint8)
+        Image.fromarray(ramp).save(opened.host_path(PHOTO))
+        yield opened
+
+
+@pytest.mark.parametrize("files", [(PHOTO,), ()], ids=["with a file", "without a file"])
+def test_menu_opens_each_job_in_the_docker(menu_root, files):
+    out = "/tmp/patina-krita-menu.json"
+    menu_root.host_path(out).unlink(missing_ok=True)
+    run = run_krita(menu_root, {"PATINA_KRITA_MENU": out}, timeout=300, files=files)
+    path = menu_root.host_path(out)
+    assert path.exists(), f"no report from Krita:\n{run.stdout[-2000:]}\n{run.stderr[-4000:]}"
+    report = json.loads(path.read_text())
+    assert report["errors"] == []
+    assert report["documents"] == len(files)
+    # Two windows (the first, then one opened later), each entry clicked in each.
+    assert [w["job"] for w in report["windows"]] == list(CLICKS) * 2
+    for clicked in report["windows"]:
+        assert clicked["shown"] == clicked["job"], clicked
+        assert clicked["visible"], clicked
+        assert clicked["label"].endswith("..."), clicked
