@@ -55,8 +55,12 @@ class _Mocked:
 
     def __exit__(self, *exc):
         sys.path[:] = self.path
+        # Only what came from the mock's folders goes: a library's submodules imported
+        # meanwhile stay (numba registers types once per process: a second import fails).
+        folders = (str(TESTS / "mock"), str(HARNESS))
         for name in set(sys.modules) - set(self.modules):
-            del sys.modules[name]
+            if str(getattr(sys.modules[name], "__file__", None) or "").startswith(folders):
+                del sys.modules[name]
         sys.modules.update(self.modules)
 
 

@@ -280,6 +280,7 @@ def success_case(name, procedure, image, layer, reference, precision="U8_NON_LIN
         offsets_match=(nx, ny) == tuple(layer.get_offsets()[1:]),
         size_match=(new.get_width(), new.get_height()) == (layer.get_width(), layer.get_height()),
         source_unchanged=raw(layer) == before,
+        source_selected=list(image.get_selected_layers()) == [layer],
         max_difference=difference(read(new, channels=4), want, precision),
         alpha_range=[float(want[..., 3].min()), float(want[..., 3].max())])
     if selection is not None:

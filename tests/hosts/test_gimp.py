@@ -82,6 +82,7 @@ def test_results_equal_the_core(report):
         assert case["above_source"] and case["same_parent"], case["name"]
         assert case["offsets_match"] and case["size_match"], case["name"]
         assert case["source_unchanged"], case["name"]
+        assert case["source_selected"], case["name"]  # Filters > Repeat runs on the photograph
         assert case["max_difference"] <= case["tolerance"], (case["name"], case["max_difference"])
         if "selection_difference" in case:
             assert case["selection_difference"] <= case["tolerance"], case["name"]

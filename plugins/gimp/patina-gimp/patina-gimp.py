@@ -316,6 +316,9 @@ def _apply(image, layer, host, job, result):
             _select(image, host, result.selection)
         for name, data in result.files.items():
             image.attach_parasite(_parasite(name, data))
+        # GIMP selects a layer it inserts; the photograph stays selected instead, so Filters >
+        # Repeat (Ctrl+F) runs the filter on it again, not on its own result.
+        image.set_selected_layers([layer])
     except Exception:
         for new in added:
             image.remove_layer(new)

@@ -28,7 +28,10 @@ def _method(methods: tuple[str, ...]) -> Param:
 
 _SCRIBBLES = Input("scribbles", help="a layer named 'scribbles' with one colour of strokes per "
                    "region, painted on transparency")
-_REGIONS = Output("layer", "Patina regions", "each pixel in its region's stroke colour")
+# At 60% the photograph shows through the regions (an overlay, as a selection's tint reads);
+# the layer's pixels stay the exact stroke colours, for scripts that read the labels.
+_REGIONS = Output("layer", "Patina regions", "each pixel in its region's stroke colour",
+                  opacity=0.6)
 
 
 def _scribbles(inputs: dict):
