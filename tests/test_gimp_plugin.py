@@ -134,7 +134,7 @@ def test_one_procedure_per_job_with_its_parameters(gimp):
     assert sorted(procedures) == sorted(procedure_name(job) for job in JOBS.values())
     for job in JOBS.values():
         procedure = procedures[procedure_name(job)]
-        assert procedure.menu_label == job.label
+        assert procedure.menu_label == job.label + "..."
         assert procedure.menu_paths == ["<Image>/Filters/Patina"]
         assert procedure.image_types == "RGB*"
         config = procedure.create_config()

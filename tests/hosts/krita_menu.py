@@ -4,7 +4,7 @@
 window exists this module takes the Tools menu of the window's menu bar, its
 Patina submenu and a job's entry and triggers it as a click would; then it opens
 a second window and does the same there. It records, for each, the job the
-window's Patina docker then shows, whether the docker is visible, and every
+window's Patina docker then shows, whether the docker is visible, its status line, and every
 exception that reached Python's excepthook (what Krita shows as "Script error"),
 in the JSON file ``PATINA_KRITA_MENU`` names, and quits.
 """
@@ -16,7 +16,7 @@ import traceback
 
 from krita import Krita
 from PyQt5.QtCore import QTimer
-from PyQt5.QtWidgets import QApplication
+from PyQt5.QtWidgets import QApplication, QWidget
 
 #: The entries to click, by the job they open.
 CLICKS = ("segment", "water_stains")
@@ -31,13 +31,24 @@ def click(window, job):
     tools = _submenu(window.qwindow().menuBar().actions(), "tools")
     patina = _submenu(tools.actions(), "patina")
     entry = next(a for a in patina.actions() if a.objectName() == f"patina_{job}")
-    entry.trigger()
-    QApplication.processEvents()
     import patina_krita
 
     docker = patina_krita.docker(window)
+    docker.status.setText("Earlier Job: not run")  # as a failed run of another job leaves it
+    entry.trigger()
+    QApplication.processEvents()
+    main = window.qwindow()
+    screen = QApplication.primaryScreen().geometry()
+    run_bottom = docker.run_button.mapToGlobal(docker.run_button.rect().bottomLeft()).y()
+    squashed = [docker.form.labelForField(w).text()
+                for w in docker.fields.findChildren(QWidget)
+                if docker.form.labelForField(w) is not None
+                and w.height() < w.minimumSizeHint().height()]
     return {"job": job, "label": entry.text(), "shown": docker.jobs.currentData(),
-            "visible": docker.isVisible()}
+            "visible": docker.isVisible(), "status": docker.status.text(),
+            "window": [main.frameGeometry().width(), main.frameGeometry().height()],
+            "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,
+            "squashed": squashed}
 
 
 def main(out):

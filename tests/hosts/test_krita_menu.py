@@ -42,3 +42,9 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
         assert clicked["shown"] == clicked["job"], clicked
         assert clicked["visible"], clicked
         assert clicked["label"].endswith("..."), clicked
+        assert clicked["status"] == "Patina runs inside Krita.", clicked  # no earlier outcome
+        # The docker fits the screen: Krita's window stays the screen's size, Run is in view
+        # and no field is squashed below its own minimum height (issue 22 point 2).
+        assert clicked["window"][1] <= clicked["screen"][1], clicked
+        assert clicked["run_bottom"] < clicked["screen"][1], clicked
+        assert clicked["squashed"] == [], clicked

@@ -381,10 +381,17 @@ def collect(job: Job | str, host: Host, params: Mapping[str, object] | None = No
     """
     job = get_job(job) if isinstance(job, str) else job
     request = Request(job.name, check_params(job, params or {}), document=document)
+    # Every missing input is named in the one message, not one per attempt at OK.
+    missing = []
     for item in job.inputs:
         handler = ROLES.get(item.role)
         if handler is None:
             raise JobError(f"{job.label}: this plug-in does not know the input role "
                            f"{item.role!r}; install the plug-in again from this Patina")
-        handler.collect(item, job, host, request)
+        try:
+            handler.collect(item, job, host, request)
+        except JobError as err:
+            missing.append(str(err))
+    if missing:
+        raise JobError(" Also, ".join(missing))
     return request

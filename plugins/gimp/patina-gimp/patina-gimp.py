@@ -368,7 +368,7 @@ class Patina(Gimp.PlugIn):
         procedure = Gimp.ImageProcedure.new(self, name, Gimp.PDBProcType.PLUGIN, self.run, None)
         procedure.set_image_types("RGB*")
         procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
-        procedure.set_menu_label(job.label)
+        procedure.set_menu_label(job.label + "...")  # it opens a dialog (GIMP's convention)
         procedure.add_menu_path(MENU)
         needs = "; ".join(f"{i.role}: {i.help}" for i in job.inputs)
         procedure.set_documentation(job.label, f"{job.help} Inputs: {needs}.", name)

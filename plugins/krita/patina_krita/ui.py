@@ -22,6 +22,7 @@ from PyQt5.QtWidgets import (
     QMessageBox,
     QProgressBar,
     QPushButton,
+    QScrollArea,
     QSpinBox,
     QVBoxLayout,
     QWidget,
@@ -31,6 +32,9 @@ from .adapter import hosts, mode, run
 
 DOCKER_ID = "patina_docker"
 MENU_ID = "patina"
+#: What the docker says of where the work runs, by :func:`mode`.
+_WHERE = {"in-process": "Patina runs inside Krita.",
+          "bridge": "Patina runs in its own Python, next to Krita."}
 
 
 def _decimals(param) -> int:
@@ -111,12 +115,22 @@ class PatinaDocker(DockWidget):
             self.jobs.addItem(job.label, job.name)
         self.jobs.currentIndexChanged.connect(self._show_job)
         layout.addWidget(self.jobs)
+        # The help and the fields scroll, so a job with many parameters neither squashes its
+        # fields into the docker's height nor grows Krita's window past the screen; the job
+        # list, Run and the status stay in view.
+        self.fields = QWidget()
+        inner = QVBoxLayout(self.fields)
         self.help = QLabel()
         self.help.setWordWrap(True)
-        layout.addWidget(self.help)
-        self.fields = QWidget()
-        self.form = QFormLayout(self.fields)
-        layout.addWidget(self.fields)
+        inner.addWidget(self.help)
+        self.form = QFormLayout()
+        inner.addLayout(self.form)
+        inner.addStretch(1)
+        scroll = QScrollArea()
+        scroll.setWidgetResizable(True)
+        scroll.setFrameShape(QScrollArea.NoFrame)
+        scroll.setWidget(self.fields)
+        layout.addWidget(scroll, 1)
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
@@ -132,10 +146,9 @@ class PatinaDocker(DockWidget):
         buttons.addWidget(self.run_button)
         buttons.addWidget(self.cancel_button)
         layout.addLayout(buttons)
-        self.status = QLabel(f"Core: {mode()}")
+        self.status = QLabel()
         self.status.setWordWrap(True)
         layout.addWidget(self.status)
-        layout.addStretch(1)
         self.setWidget(body)
         self._show_job()
 
@@ -154,6 +167,7 @@ class PatinaDocker(DockWidget):
     def _show_job(self) -> None:
         job = self.job()
         self.help.setText(job.help)
+        self.status.setText(_WHERE[mode()])  # not the last job's outcome
         while self.form.rowCount():
             self.form.removeRow(0)
         self._readers = {}
@@ -183,7 +197,7 @@ class PatinaDocker(DockWidget):
         self._cancel = False
         self.run_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
-        self.status.setText(f"{job.label}: running ({mode()})")
+        self.status.setText(f"{job.label}: running")
         try:
             added = run(job.name, Krita.instance().activeDocument(), progress=self._progress,
                         **self.values())
