@@ -36,11 +36,15 @@ def click(window, job):
     docker = patina_krita.docker(window)
     docker.status.setText("Earlier Job: not run")  # as a failed run of another job leaves it
     entry.trigger()
-    QApplication.processEvents()
+    for _ in range(3):  # the new rows are laid out over a few passes of the event loop
+        QApplication.processEvents()
+    shot = os.environ.get("PATINA_KRITA_MENU_SHOT")
+    if shot and job == CLICKS[-1]:
+        QApplication.primaryScreen().grabWindow(0).save(shot, "PNG")
     main = window.qwindow()
     screen = QApplication.primaryScreen().geometry()
     run_bottom = docker.run_button.mapToGlobal(docker.run_button.rect().bottomLeft()).y()
-    squashed = [docker.form.labelForField(w).text()
+    squashed = [(docker.form.labelForField(w).text(), w.height(), w.minimumSizeHint().height())
                 for w in docker.fields.findChildren(QWidget)
                 if docker.form.labelForField(w) is not None
                 and w.height() < w.minimumSizeHint().height()]
