@@ -131,7 +131,7 @@ def test_vector_shapes_become_pixel_polylines():
 @pytest.mark.parametrize(("change", "message"), [
     ("no scribbles", "add a layer named 'scribbles'"),
     ("grey", "Convert Image Color Space"),
-    ("no source", "name it 'source'"),
+    ("no source", "draw a path on a vector layer named 'source'"),  # Krita's words
     ("on scribbles", "not on 'scribbles'"),
     ("empty selection", "selection does not cover any pixel"),
 ])

@@ -458,7 +458,8 @@ class Runner:
                      paths={"exemplar": [[5 + x, y] for x, y in GEAR_POINTS]}, amount=0.2,
                      seed=SEED)
         doc, _ = weathering_doc(path=False)
-        self.failure("weather without the path", "weather", doc, "name it 'weathering'")
+        self.failure("weather without the path", "weather", doc,
+                     "on a vector layer named 'weathering'")
         doc, _ = weathering_doc(selection=False)
         self.failure("weather without a selection", "weather", doc, "make a selection first")
         doc, _ = weathering_doc()
@@ -472,7 +473,7 @@ class Runner:
                      "expected a sample inside the region of interest")
         doc, _ = transfer_doc(exemplar_path=False)
         self.failure("transfer without the exemplar path", "weathering_transfer", doc,
-                     "name it 'exemplar'")
+                     "on a vector layer named 'exemplar'")
         for job, build in (("weather", weathering_doc),
                            ("weathering_brush", lambda: weathering_doc(brush=True)),
                            ("weathering_transfer", transfer_doc)):
@@ -540,7 +541,8 @@ class Runner:
                      "'scribbles'")
         doc, _ = make_doc("stains")
         add_lines(doc, "terminal", [[(1, 27), (46, 27)]])
-        self.failure("stains without a source", "water_stains", doc, "name it 'source'")
+        self.failure("stains without a source", "water_stains", doc,
+                     "draw a path on a vector layer named 'source'")
         doc, _ = scribbled()
         self.failure("tone with too few exposures", "tone", doc, "exposure", exposure="1")
         doc, _ = scribbled()

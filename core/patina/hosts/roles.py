@@ -99,6 +99,10 @@ class Host(Protocol):
     def file(self, name: str) -> bytes | None:
         """The bytes a job's ``file`` output stored with this image, None if none."""
 
+    #: How a user makes a named path in this host (optional: GIMP's words when absent):
+    #: ``{what}`` is "a path" or "a path of two points", ``{name}`` the name it needs.
+    path_words: str
+
 
 class PlacedLayer(NamedTuple):
     """A ``layers_by_prefix`` input as the runner gets it."""
@@ -153,6 +157,15 @@ def _raster_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> o
 
 def _missing(job: Job, item: Input, how: str) -> JobError:
     return JobError(f"{job.label} needs {item.help}: {how}")
+
+
+#: GIMP's words (and the default of a host that gives none): paths are named items.
+PATH_WORDS = "draw {what} and name it '{name}'"
+
+
+def how_to_draw(host: Host, what: str, name: str) -> str:
+    """What to do in ``host`` to make ``what`` ("a path") named ``name``, in its words."""
+    return getattr(host, "path_words", PATH_WORDS).format(what=what, name=name)
 
 
 @role("image")
@@ -217,7 +230,7 @@ def _collect_paths(item: Input, job: Job, host: Host, request: Request) -> None:
             request.paths.setdefault(kind, []).append(line)
     for kind in item.required_paths:
         if kind not in request.paths:
-            raise _missing(job, item, f"draw a path and name it '{kind}' (or '{kind} 1', "
+            raise _missing(job, item, f"{how_to_draw(host, 'a path', kind)} (or '{kind} 1', "
                                       f"'{kind} 2', ...).")
 
 
@@ -234,7 +247,8 @@ def _collect_point_pair(item: Input, job: Job, host: Host, request: Request) -> 
                if is_named(name, item.name) for x, y in points]
     if not anchors:
         if item.required:
-            raise _missing(job, item, f"draw a path of two points and name it '{item.name}'.")
+            raise _missing(job, item,
+                           f"{how_to_draw(host, 'a path of two points', item.name)}.")
         return
     if len(anchors) != 2:
         raise JobError(f"{job.label}: the path '{item.name}' must have exactly two points "

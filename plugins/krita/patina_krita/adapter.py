@@ -235,6 +235,9 @@ class KritaHost:
     the document's coordinates, whatever their offsets.
     """
 
+    #: Krita's words for a named path (a shape on a vector layer, either named).
+    path_words = "draw {what} on a vector layer named '{name}'"
+
     def __init__(self, document, node):
         self.document, self.node = document, node
         self.width, self.height = document.width(), document.height()
