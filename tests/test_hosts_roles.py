@@ -215,7 +215,7 @@ def test_new_roles_name_what_is_missing():
         collect(NEW_ROLES, FakeHost(image, paths=two))
     needs = Job("needs", "Needs", "", inputs=(IMAGE, Input("mask_layer", "brush", help="a mask"),
                                              Input("file", "matte", help="a matte")))
-    with pytest.raises(JobError, match="add a layer named 'brush'.* Also, Needs needs a matte"):
+    with pytest.raises(JobError, match=r"add a layer named 'brush'.* Also, Needs needs a matte"):
         collect(needs, FakeHost(image))  # both missing inputs in the one message
     with pytest.raises(JobError, match="Needs needs a matte: run the job that makes it"):
         collect(needs, FakeHost(image, {"brush": np.ones((6, 8, 4), np.float32)}))
