@@ -138,7 +138,7 @@ def test_cli_options_agree_with_the_job(name):
             assert action.default == param.default and action.type(str(param.default)) == \
                 param.default
     assert job.command != "stains" or all(
-        f"{p.low:g} to {p.high:g}" in options["--" + p.name.replace("_", "-")].help
+        f"[{p.low:g}, {p.high:g}]" in options["--" + p.name.replace("_", "-")].help
         for p in job.params if p.kind == "float")
 
 

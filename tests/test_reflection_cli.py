@@ -76,9 +76,11 @@ def test_composite_options_and_bad_input(files, capsys):
     assert "missing matte.json" in capsys.readouterr().err
     assert main(["reflection-composite", str(d / "lake.png"), "--matte", str(d / "m"),
                  "--object", str(d / "pole.png"), "--out", str(d / "lake.png")]) == 2
-    with pytest.raises(SystemExit, match="2"):
-        main(["reflection-matte", str(d / "lake.png"), "--region", str(d / "region.png"),
-              "--scribbles", str(d / "strokes.png"), "--out-dir", str(d / "m"), "--kernel", "4"])
+    assert main(["reflection-matte", str(d / "lake.png"), "--region", str(d / "region.png"),
+                 "--scribbles", str(d / "strokes.png"), "--out-dir", str(d / "m4"),
+                 "--kernel", "4"]) == 2
+    assert "--kernel: expected an odd integer in [3, 99], got 4" in capsys.readouterr().err
+    assert not (d / "m4").exists()
 
 
 def test_matte_files_are_written_all_or_none(files, capsys):

@@ -217,7 +217,8 @@ def test_input_errors_name_the_fix():
     mirror[rows] = scene.image[np.clip(2 * scene.shore - 1 - rows, 0, None)]  # alpha = 1
     with pytest.raises(patina.InputError, match="fainter than its object"):
         _bad(scene, image=mirror)()
-    with pytest.raises(patina.InputError, match="kernel: expected an odd kernel size"):
+    with pytest.raises(patina.InputError,
+                       match=r"kernel: expected an odd integer in \[3, 99\], got 4"):
         patina.reflection_matte(scene.image, scene.region, scene.strokes, kernel=4)
 
 

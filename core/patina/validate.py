@@ -27,6 +27,7 @@ __all__ = [
     "check_choice",
     "check_flag",
     "check_number",
+    "check_parameters",
     "check_pixels",
     "check_seed",
     "check_working_set",
@@ -248,8 +249,9 @@ def check_number(
     *,
     integer: bool = False,
     low_open: bool = False,
+    high_open: bool = False,
 ) -> float | int:
-    """Check that ``value`` is a finite number in [low, high] (or (low, high]).
+    """Check that ``value`` is a finite number in [low, high] (either end open if asked).
 
     Returns it as ``int`` when ``integer`` is set, else as ``float``.
     """
@@ -259,12 +261,46 @@ def check_number(
         raise InputError(name, kind, value)
     number = int(value) if integer else float(value)
     below = low is not None and (number <= low if low_open else number < low)
-    above = high is not None and number > high
+    above = high is not None and (number >= high if high_open else number > high)
     if below or above:
         lo = "-inf" if low is None else f"{low:g}"
         hi = "inf" if high is None else f"{high:g}"
-        raise InputError(name, f"{kind} in {'(' if low_open else '['}{lo}, {hi}]", value)
+        raise InputError(name, f"{kind} in {'(' if low_open else '['}{lo}, {hi}"
+                         f"{')' if high_open else ']'}", value)
     return number
+
+
+def check_parameters(spec, values: dict[str, object]) -> dict[str, object]:
+    """Check each of ``values`` against its parameter of ``spec`` (a :class:`patina.specs.Spec`).
+
+    The one check of every method's parameters: numbers in their range (ends
+    open where the spec says), odd integers, flags, choices, colours (as
+    :func:`parse_color`); None stays None where the spec's default is None (the
+    method chooses). Returns the checked values (numbers as ``float`` or ``int``).
+    An unknown name is refused, naming the parameters there are.
+    """
+    checked = {}
+    for name, value in values.items():
+        try:
+            p = spec[name]
+        except KeyError:
+            raise InputError(name, "one of the parameters " + ", ".join(spec.names()), value,
+                             "unknown keyword") from None
+        if value is None and p.default is None:
+            checked[name] = None
+        elif p.kind in ("float", "int"):
+            number = check_number(value, name, p.low, p.high, integer=p.kind == "int",
+                                  low_open=p.low_open, high_open=p.high_open)
+            if p.odd and number % 2 == 0:
+                raise InputError(name, f"an odd integer in {p.range_text()}", value)
+            checked[name] = number
+        elif p.kind == "bool":
+            checked[name] = check_flag(value, name)
+        elif p.kind == "choice":
+            checked[name] = check_choice(value, name, p.values())
+        else:
+            checked[name] = parse_color(value, name)
+    return checked
 
 
 def check_flag(value: object, name: str) -> bool:

@@ -19,12 +19,12 @@ import argparse
 import os
 from collections.abc import Iterable
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..image import check_output_path, check_writable_folder, encode, write_files
-from ..validate import parse_color
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = ["Outputs", "check_outputs", "hex_color", "point", "progress_bar"]
 
@@ -60,6 +60,8 @@ class Outputs:
         Its folder must exist and be writable; it must not be a folder, one of the
         inputs or another output, and must end in one of ``suffixes``.
         """
+        from ..image import check_output_path
+
         if path is None:
             return None
         p = check_output_path(path, inputs=self.inputs, suffixes=suffixes, name=option)
@@ -81,6 +83,8 @@ class Outputs:
         existing = next((d for d in (p, *p.parents) if d.exists()), Path("."))
         if not existing.is_dir():
             raise InputError(option, "a folder", str(path), f"{existing} is a file")
+        from ..image import check_writable_folder
+
         check_writable_folder(existing, option, str(path))
         self._claim(option, p)
         self._folders[option] = p
@@ -92,6 +96,8 @@ class Outputs:
 
         Nothing is written until :meth:`commit`.
         """
+        from ..image import encode
+
         if name is None:
             path = self._files[option]
         else:
@@ -108,6 +114,8 @@ class Outputs:
 
     def commit(self) -> list[Path]:
         """Write every added file (temporary files, then renames); on failure, none."""
+        from ..image import write_files
+
         write_files(self._staged, self._labels)
         written = [path for path, _ in self._staged]
         self._staged, self._labels = [], []
@@ -124,6 +132,8 @@ def check_outputs(outputs: Iterable[str | os.PathLike | None],
 
 def hex_color(text: str) -> tuple[float, float, float]:
     """argparse type: ``#rrggbb``, ``rrggbb`` or ``#rgb`` -> RGB in [0, 1]."""
+    from ..validate import parse_color  # only when a command runs, not for --help
+
     try:
         return tuple(float(c) for c in parse_color(text))
     except InputError as err:

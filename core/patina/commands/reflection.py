@@ -5,30 +5,27 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..image import load
-from ..inputs import read_mask
-from ..reflection.composite import BLUR
-from ..reflection.matting import GRADIENT_MIN
-from ._common import Outputs, hex_color, point, progress_bar
-from ._panels import Panel
+from ..specs import add_options
+from ..specs.reflection import COMPOSITE, SPEC
+from ._common import hex_color, point
 
+if TYPE_CHECKING:
+    import numpy as np
 
-def _odd_kernel(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 3 or value % 2 == 0:
-        raise argparse.ArgumentTypeError(f"expected an odd kernel size >= 3, got {text!r}")
-    return value
+    from ._panels import Panel
+
+#: The matte's options on the command line, in ``--help``'s order.
+MATTE_OPTIONS = ("ior", "kernel", "flat", "transmission", "gradient_min")
 
 
 def run_matte(args: argparse.Namespace) -> int:
+    from ..image import load
+    from ..inputs import read_mask
     from ..reflection import reflection_matte
+    from ._common import Outputs, progress_bar
 
     inputs = [args.image, args.region, args.scribbles]
     outputs = Outputs(inputs=inputs)
@@ -37,9 +34,8 @@ def run_matte(args: argparse.Namespace) -> int:
     with progress_bar(args, "reflection-matte") as progress:
         matte = reflection_matte(image, read_mask(args.region, like=image.shape[:2],
                                                   name="--region"),
-                                 args.scribbles, ior=args.ior, kernel=args.kernel,
-                                 flat=args.flat, transmission=args.transmission,
-                                 gradient_min=args.gradient_min, progress=progress)
+                                 args.scribbles, progress=progress,
+                                 **{name: getattr(args, name) for name in MATTE_OPTIONS})
     try:  # all three files or none (ReflectionMatte.save), errors naming the option
         matte.save(out, inputs=inputs)
     except InputError as err:
@@ -52,7 +48,10 @@ def run_matte(args: argparse.Namespace) -> int:
 
 
 def run_composite(args: argparse.Namespace) -> int:
+    from ..image import load
+    from ..inputs import read_mask
     from ..reflection import ReflectionMatte, ReflectionObject
+    from ._common import Outputs
 
     inputs = [p for p in (args.image, args.object, args.contact) if p]
     outputs = Outputs(inputs=[*inputs, Path(args.matte) / "alpha.png"])
@@ -87,18 +86,7 @@ def register(sub) -> None:
                         help="RGBA strokes: green on a real object, red on its reflection")
     parser.add_argument("--out-dir", required=True, metavar="DIR",
                         help="folder for matte.json, alpha.png and reflection.png (16-bit)")
-    parser.add_argument("--ior", type=float, default=1.33,
-                        help="index of refraction of the surface (default 1.33, water)")
-    parser.add_argument("--kernel", type=_odd_kernel, metavar="K",
-                        help="odd filter kernel size for wavy water (default: from the waves)")
-    parser.add_argument("--flat", action="store_true",
-                        help="flat, mirror-like water: no wave filter")
-    parser.add_argument("--transmission", type=hex_color, metavar="HEX",
-                        help="the water's own colour T, if known (default: fitted with the "
-                        "camera from the strokes and the whole region)")
-    parser.add_argument("--gradient-min", type=float, default=GRADIENT_MIN,
-                        metavar="G", help="smallest squared gradient used under the strokes; "
-                        f"lower it for a dark or misty photo (default {GRADIENT_MIN:g})")
+    add_options(parser, SPEC, MATTE_OPTIONS, transmission=hex_color)
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     parser.set_defaults(func=run_matte)
 
@@ -114,12 +102,10 @@ def register(sub) -> None:
                         "cut-out placed with --at")
     parser.add_argument("--at", type=point, metavar="X,Y",
                         help="pixel where the object's bottom stands (moves and scales it)")
-    parser.add_argument("--height", type=float, default=0.0, metavar="H",
-                        help="height of the object's bottom above the surface, pixels")
+    add_options(parser, COMPOSITE, ("height",))
     parser.add_argument("--contact", metavar="MASK.png",
                         help="stroke over the part of the object that touches the surface")
-    parser.add_argument("--blur", type=float, default=BLUR, metavar="S",
-                        help=f"sigma in pixels of the reflection's prefilter (default {BLUR:g})")
+    add_options(parser, COMPOSITE, ("blur",))
     parser.add_argument("--out", required=True, metavar="OUT.png", help="the composite")
     parser.add_argument("--quiet", action="store_true", help="no summary")
     parser.set_defaults(func=run_composite)
@@ -128,6 +114,7 @@ def register(sub) -> None:
 def lighthouse_layer(height: int) -> np.ndarray:
     """The bundled lighthouse photo cut out of its blue sky, as an RGBA object ``height`` tall."""
     import cv2
+    import numpy as np
 
     from ..samples import load_sample
 
@@ -158,6 +145,8 @@ def demo_scenes() -> list[dict]:
     Each lake is matted from its region and strokes alone: T and the camera
     come from the photo (:func:`patina.reflection.reflection_matte`).
     """
+    import numpy as np
+
     rows, cols = np.mgrid[0:400, 0:640]
     pier = (rows >= 241) & ((cols < 160 - (rows - 250) * 160 / 95)
                             | (cols > 480 + (rows - 250) * 160 / 95))
@@ -182,6 +171,8 @@ def demo_scenes() -> list[dict]:
 
 def scene_inputs(scene: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The sample photo, its region mask and its RGBA stroke layer."""
+    import numpy as np
+
     from ..samples import load_sample
 
     image = load_sample(scene["sample"])
@@ -194,8 +185,11 @@ def scene_inputs(scene: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def demo(progress=None) -> list[Panel]:
     """Each bundled lake matted, with a lighthouse composited standing in the water."""
+    import numpy as np
+
     from ..progress import subrange
     from ..reflection import ReflectionObject, reflection_matte
+    from ._panels import Panel
 
     scenes = demo_scenes()
     panels = []

@@ -3,30 +3,23 @@
 from __future__ import annotations
 
 import argparse
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..image import load_as
-from ..inputs import parse_polyline, read_paths
-from ..progress import subrange
-from ..stains.params import MODELS, RANGES, StainParameters
-from ._common import Outputs, hex_color, point, progress_bar
-from ._panels import Panel, line_overlay
+from ..specs import add_options
+from ..specs.stains import SPEC, USER_PARAMETERS
+from ._common import hex_color, point
 
-_DEFAULTS = StainParameters()
-_OPTIONS = {
-    "water_amount": "particles per source-line length equal to the image's longer side",
-    "particle_size": "particle diameter in percent of the image's longer side",
-    "absorptivity": "rate at which particles soak into the wall (k_a)",
-    "roughness": "how much the photo's luminance variations slow and scatter water (r)",
-    "deposition_amount": "deposit laid down per step (I_D)",
-    "resolvability": "how easily deposits dissolve and travel on (k_D)",
-}
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ._panels import Panel
 
 
 def mesh_points(lines: list[np.ndarray]) -> np.ndarray:
     """The mesh's points from its polylines: 4 or 16 points, a closing repeat dropped."""
+    import numpy as np
+
     points = np.concatenate(lines) if lines else np.zeros((0, 2))
     if len(points) in (5, 17) and np.allclose(points[0], points[-1]):
         points = points[:-1]
@@ -38,6 +31,8 @@ def mesh_points(lines: list[np.ndarray]) -> np.ndarray:
 
 def control_lines(args: argparse.Namespace) -> tuple[list, list, np.ndarray | None]:
     """Sources, terminals and mesh from --paths and/or --source/--terminal/--mesh."""
+    from ..inputs import parse_polyline, read_paths
+
     sources = [parse_polyline(s, "--source") for s in args.source]
     terminals = [parse_polyline(t, "--terminal") for t in args.terminal]
     mesh = mesh_points([parse_polyline(args.mesh, "--mesh")]) if args.mesh else None
@@ -60,14 +55,16 @@ def control_lines(args: argparse.Namespace) -> tuple[list, list, np.ndarray | No
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..image import load_as
+    from ..stains import water_stains
+    from ._common import Outputs, progress_bar
+
     outputs = Outputs(inputs=[args.image, args.paths])
     for option in ("--out", "--deposits", "--layer"):
         outputs.file(option, getattr(args, option[2:]))
     image = load_as(args.image, "image")
     sources, terminals, mesh = control_lines(args)
-    params = {name: getattr(args, name) for name in _OPTIONS}
-    from ..stains import water_stains
-
+    params = {name: getattr(args, name) for name in USER_PARAMETERS}
     with progress_bar(args, "stains") as progress:
         result = water_stains(image, sources, terminals, mesh=mesh, color=args.color,
                               color_at=args.color_at, seed=args.seed, progress=progress,
@@ -108,18 +105,12 @@ def register(sub) -> None:
                         help="the stain as an RGBA layer: put on the photo in Multiply mode "
                         "(Normal for --model thesis) it gives --out")
     colour = parser.add_mutually_exclusive_group()
-    colour.add_argument("--color", type=hex_color, metavar="HEX",
-                        help="deposit colour (default #4b3f30)")
+    # None: the core's default colour, so that --color-at can replace it.
+    colour.add_argument("--color", type=hex_color, metavar=SPEC["color"].metavar,
+                        help=SPEC["color"].help_text())
     colour.add_argument("--color-at", type=point, metavar="X,Y",
                         help="take the deposit colour from the image at this pixel")
-    for name, text in _OPTIONS.items():
-        low, high = RANGES[name]
-        default = getattr(_DEFAULTS, name)
-        parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=default,
-                            metavar="V", help=f"{text}; {low:g} to {high:g} (default {default:g})")
-    parser.add_argument("--model", choices=MODELS, default="realistic",
-                        help="realistic (default): drips, pooling, grime that darkens the wall; "
-                        "thesis: the thesis's model as printed, blended normally")
+    add_options(parser, SPEC, (*USER_PARAMETERS, "model"))
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     parser.set_defaults(func=run)
@@ -127,6 +118,8 @@ def register(sub) -> None:
 
 def demo_scenes() -> list[tuple[str, str, dict]]:
     """The demo's (title, sample, water_stains keywords), with the default parameters."""
+    import numpy as np
+
     tower = [np.array([[165.0, 560.0], [478.0, 560.0]])]  # under the lighthouse's gallery
     return [
         ("stains: cement blocks", "cement_blocks",
@@ -142,8 +135,10 @@ def demo_scenes() -> list[tuple[str, str, dict]]:
 
 def demo(progress=None) -> list[Panel]:
     """Stains on the bundled wall photos, plain and with a perspective mesh."""
+    from ..progress import subrange
     from ..samples import load_sample
     from ..stains import water_stains
+    from ._panels import Panel, line_overlay
 
     scenes = demo_scenes()
     panels = []

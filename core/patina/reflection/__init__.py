@@ -16,14 +16,15 @@ is saved and loaded as a folder.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from ..errors import InputError
 from ..inputs import Scribbles, read_mask, read_scribbles
 from ..progress import Progress, check_progress, report
-from ..validate import as_image, check_number, split_alpha
+from ..specs.reflection import SPEC
+from ..validate import as_image, check_parameters, split_alpha
 from .camera import Camera, fresnel_angle, reflectance_at_normal, schlick
 from .composite import ReflectionObject
 from .matte import ReflectionMatte
@@ -60,12 +61,13 @@ _RED = np.array([1.0, 0.0, 0.0])
 
 @dataclass(frozen=True)
 class MattingParameters:
-    """Options of :func:`reflection_matte`.
+    """Options of :func:`reflection_matte`; defaults and ranges are those of
+    :mod:`patina.specs.reflection`.
 
     Attributes
     ----------
     ior : float
-        Index of refraction n of the surface (1.33 water); fixes alpha_0 (Eq. 5.6).
+        Index of refraction n of the surface (water's by default); fixes alpha_0 (Eq. 5.6).
     fit_ior : bool
         Also fit n in Eq. 5.8.
     phi_deg : float or None
@@ -95,38 +97,21 @@ class MattingParameters:
         dark or misty photo whose strokes find no edge.
     """
 
-    ior: float = 1.33
-    fit_ior: bool = False
-    phi_deg: float | None = None
-    flat: bool = False
-    kernel: int | None = None
-    sigma: float = 0.01
-    downsample: int | None = None
-    window: int = 7
-    keep: float = 0.2
-    transmission: tuple[float, float, float] | None = None
-    gradient_min: float = 0.01
+    ior: float = SPEC["ior"].default
+    fit_ior: bool = SPEC["fit_ior"].default
+    phi_deg: float | None = SPEC["phi_deg"].default
+    flat: bool = SPEC["flat"].default
+    kernel: int | None = SPEC["kernel"].default
+    sigma: float = SPEC["sigma"].default
+    downsample: int | None = SPEC["downsample"].default
+    window: int = SPEC["window"].default
+    keep: float = SPEC["keep"].default
+    transmission: tuple[float, float, float] | None = SPEC["transmission"].default
+    gradient_min: float = SPEC["gradient_min"].default
 
     def __post_init__(self) -> None:
-        check_number(self.ior, "ior", 1.0, 3.0, low_open=True)
-        if self.phi_deg is not None:
-            check_number(self.phi_deg, "phi_deg", 1.0, 170.0)
-        if self.kernel is not None and (int(self.kernel) != self.kernel or self.kernel < 3
-                                        or self.kernel % 2 == 0):
-            raise InputError("kernel", "an odd kernel size >= 3", self.kernel)
-        check_number(self.sigma, "sigma", 0.0, 10.0, low_open=True)
-        if self.downsample is not None and (int(self.downsample) != self.downsample
-                                            or self.downsample < 1):
-            raise InputError("downsample", "an integer factor >= 1", self.downsample)
-        if int(self.window) != self.window or self.window < 1 or self.window % 2 == 0:
-            raise InputError("window", "an odd window size", self.window)
-        check_number(self.keep, "keep", 0.0, 1.0, low_open=True)
-        check_number(self.gradient_min, "gradient_min", 0.0, 1.0, low_open=True)
-        if self.transmission is not None:
-            values = np.asarray(self.transmission, dtype=float)
-            if values.shape != (3,) or not np.all((values >= 0) & (values <= 1)):
-                raise InputError("transmission", "an RGB colour (r, g, b) in [0, 1]",
-                                 self.transmission)
+        # The spec's checks; the values are kept as given (a transmission as its triple).
+        check_parameters(SPEC, {f.name: getattr(self, f.name) for f in fields(self)})
 
 
 WORKING_SET_BYTES_PER_PIXEL = 240

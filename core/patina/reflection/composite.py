@@ -16,13 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..validate import as_image, as_mask, check_number
+from ..specs.reflection import COMPOSITE
+from ..validate import as_image, as_mask, check_number, check_parameters
 from .camera import fresnel_angle
 
 __all__ = ["ReflectionObject", "composite_objects"]
 
 #: Default sigma (pixels) of the Gaussian prefilter on reflected object colours (§5.2).
-BLUR = 1.0
+BLUR = COMPOSITE["blur"].default
 # Largest wave tilt taken from alpha (Eq. 5.16 is ill-conditioned where alpha nears alpha_0).
 MAX_TILT = np.radians(10.0)
 
@@ -116,9 +117,8 @@ def place(item: ReflectionObject | np.ndarray, camera, shape: tuple[int, int], i
     contact = None
     if item.contact is not None:
         contact = as_mask(item.contact, f"{name}.contact", shape=raw.shape[:2])[y0:y1, x0:x1]
-    height = float(item.height)
-    if not np.isfinite(height) or height < 0:
-        raise InputError(f"{name}.height", "a height >= 0 in pixels", item.height)
+    spec = COMPOSITE["height"]
+    height = check_number(item.height, f"{name}.height", spec.low, spec.high)
     cx, cy = contact_point(layer[:, :, 3], contact, name)
     cx, cy = cx + x0, cy + y0
     h, w = shape
@@ -281,6 +281,7 @@ def composite_objects(matte, image: np.ndarray, objects, *, blur: float = BLUR) 
         objects = [objects]
     # An anti-aliasing prefilter (§5.2) is a few pixels; one of an eighth of the image blurs
     # the object away, and a huge sigma would ask OpenCV for gigabytes: bound it there.
+    blur = check_parameters(COMPOSITE, {"blur": blur})["blur"]
     blur = check_number(blur, "blur", 0, max(picture.shape[:2]) / 8)
     colour, alpha = split_alpha(picture)
     camera = matte.camera

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..image import luminance
+from ..specs.reflection import SPEC
 from .camera import Camera, reflectance_at_normal, schlick
 from .filter import angle_bilateral, wave_kernel_size
 from .transfer import reinhard_transfer
@@ -37,7 +38,8 @@ __all__ = ["CameraFit", "Mirrored", "StrokeSamples", "Strokes", "TransmissionFit
            "darkest_water", "downsample", "fit_camera", "fit_transmission", "mirror_rows",
            "mirrored_windows", "stroke_samples", "training_samples", "update_alpha"]
 
-GRADIENT_MIN = 0.01  # |grad R|^2 below this is skipped (§5.1.2), values in [0, 1]
+#: |grad R|^2 below this is skipped (§5.1.2), values in [0, 1].
+GRADIENT_MIN = SPEC["gradient_min"].default
 
 
 @dataclass(frozen=True)
@@ -167,8 +169,8 @@ class Mirrored:
         return np.matmul(self.candidates, colours[:, :, None].astype(np.float32))[:, :, 0]
 
 
-def mirrored_windows(small: np.ndarray, region: np.ndarray, height: int, *, window: int = 7,
-                     keep: float = 0.2) -> Mirrored:
+def mirrored_windows(small: np.ndarray, region: np.ndarray, height: int, *, window: int,
+                     keep: float) -> Mirrored:
     """The region's pixels with their mirrored search windows (Fig. 5.3, Eq. 5.11).
 
     ``small`` is the downsampled image of a photo ``height`` pixels tall.
@@ -255,7 +257,7 @@ JOINT_SAMPLES = 800  # at most this many pixels take part (every k-th): 5 unknow
 
 
 def fit_transmission(mirrored: Mirrored, height: int, start: np.ndarray | None = None, *,
-                     ior: float = 1.33, phi: float | None = None, steps: int = 40
+                     ior: float, phi: float | None = None, steps: int = 40
                      ) -> TransmissionFit:
     """T with the camera, by Eq. 5.9 with alpha from the camera instead of Eq. 5.10.
 
@@ -392,7 +394,7 @@ class CameraFit:
     cost: float
 
 
-def fit_camera(y: np.ndarray, alpha: np.ndarray, height: int, *, ior: float = 1.33,
+def fit_camera(y: np.ndarray, alpha: np.ndarray, height: int, *, ior: float,
                fit_ior: bool = False, phi: float | None = None,
                start: tuple[float, float] = (np.radians(70.0), np.radians(30.0))) -> CameraFit:
     """Eq. 5.8 by Levenberg-Marquardt from ``start`` (theta_o, phi; the thesis's 70 and 30 deg).

@@ -22,9 +22,9 @@ import numpy as np
 from ..errors import InputError
 from ..image import luminance
 from ..progress import Progress, check_progress, report
-from ..validate import CONVERSION_ERRORS, as_image, check_choice, check_seed
+from ..validate import CONVERSION_ERRORS, as_image, check_parameters, check_seed
 from .mesh import control_points, identity_grid, mesh_grid
-from .params import MODELS, StainParameters
+from .params import SPEC, StainParameters
 from .render import DEFAULT_COLOR, composite, parse_color, pick_color, stain_layer
 
 __all__ = ["StainParameters", "StainResult", "water_stains"]
@@ -220,7 +220,7 @@ def water_stains(
     # Measured peak: about 48 bytes per pixel besides the image's float32 copy (fields,
     # density, layer, composite); refuse up front what cannot fit rather than fail part-way.
     img = as_image(image, working_set=48 + 4 * 4)
-    model = check_choice(model, "model", MODELS)
+    model = check_parameters(SPEC, {"model": model})["model"]
     height, width = img.shape[:2]
     params = _parameters(params, water_amount=water_amount, particle_size=particle_size,
                          absorptivity=absorptivity, roughness=roughness,

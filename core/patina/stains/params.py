@@ -9,23 +9,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from ..validate import check_number
+from ..specs.stains import SPEC, USER_PARAMETERS
+from ..validate import check_parameters
 
-__all__ = ["MODELS", "RANGES", "StainParameters"]
+__all__ = ["MODELS", "RANGES", "SPEC", "StainParameters"]
 
 # "realistic" (default): the thesis's model with the extensions of :mod:`.simulate`;
 # "thesis": a faithful reading of §3.2 (Eqs. 3.1-3.11) and nothing more.
-MODELS = ("realistic", "thesis")
+MODELS = SPEC["model"].values()
 
-# name -> (low, high) of each user parameter (inclusive).
-RANGES: dict[str, tuple[float, float]] = {
-    "water_amount": (1.0, 10000.0),
-    "particle_size": (0.05, 5.0),
-    "absorptivity": (0.0, 1.0),
-    "roughness": (0.0, 10.0),
-    "deposition_amount": (0.0, 1.0),
-    "resolvability": (0.0, 1.0),
-}
+# name -> (low, high) of each user parameter (inclusive), from the spec.
+RANGES: dict[str, tuple[float, float]] = {name: (SPEC[name].low, SPEC[name].high)
+                                          for name in USER_PARAMETERS}
 
 # Fixed constants of the model (not user parameters; the thesis does not give values).
 ROUGHNESS_MAX = RANGES["roughness"][1]  # r_max of Eqs. 3.6-3.7
@@ -72,6 +67,8 @@ VARIATION_BLUR = 0.6     # ... after a Gaussian blur of this many particle radii
 class StainParameters:
     """The six parameters of the water-flow stain simulation (thesis §3.1.2).
 
+    Their defaults and ranges are those of :mod:`patina.specs.stains`.
+
     Parameters
     ----------
     water_amount : float, in [1, 10000], default 600
@@ -108,15 +105,14 @@ class StainParameters:
         on; larger values blur the stain downwards (Fig. 3.8).
     """
 
-    water_amount: float = 600.0
-    particle_size: float = 0.5
-    absorptivity: float = 0.2
-    roughness: float = 5.0
-    deposition_amount: float = 0.15
-    resolvability: float = 0.3
+    water_amount: float = SPEC["water_amount"].default
+    particle_size: float = SPEC["particle_size"].default
+    absorptivity: float = SPEC["absorptivity"].default
+    roughness: float = SPEC["roughness"].default
+    deposition_amount: float = SPEC["deposition_amount"].default
+    resolvability: float = SPEC["resolvability"].default
 
     def __post_init__(self) -> None:
-        for field in fields(self):
-            low, high = RANGES[field.name]
-            value = check_number(getattr(self, field.name), field.name, low, high)
-            object.__setattr__(self, field.name, value)
+        checked = check_parameters(SPEC, {f.name: getattr(self, f.name) for f in fields(self)})
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)

@@ -13,12 +13,13 @@ import numpy as np
 
 from ..errors import InputError
 from ..image import luminance
+from ..specs.stains import SPEC
 from ..validate import CONVERSION_ERRORS, check_number, parse_color, split_alpha
 
 __all__ = ["BLENDS", "DEFAULT_COLOR", "composite", "parse_color", "pick_color", "stain_layer"]
 
 BLENDS = ("normal", "multiply")
-DEFAULT_COLOR = "#4b3f30"  # dirty-water brown
+DEFAULT_COLOR = SPEC["color"].default  # dirty-water brown
 _PICK_RADIUS = 1  # colour picks average a 3 x 3 neighbourhood
 
 

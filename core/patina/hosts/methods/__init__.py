@@ -1,18 +1,58 @@
 """The jobs of the core's methods: one module per method, each registering its jobs.
 
-Importing this package imports every module in it, in name order, and each
-module's :func:`patina.hosts.jobs.register` calls add its jobs (with their
-runners) to :data:`patina.hosts.JOBS`: a new method's job is a new module
-here, nothing else. Job descriptions take their ranges, defaults and choices
-from the method's own constants, so they cannot drift from the core.
+Importing this package imports the modules of :data:`MODULES`, in menu order,
+and each module's :func:`patina.hosts.jobs.register` calls add its jobs (with
+their runners) to :data:`patina.hosts.JOBS`. A job's parameters are made from
+the method's spec (:mod:`patina.specs`) by :func:`job_params`, so they cannot
+drift from the core, the CLI or the docs.
+
+- :mod:`.stains`: Water Stains (thesis chapter 3).
+- :mod:`.weathering`: Weather, Deweather, Weathering Transfer and the brush (chapter 4).
+- :mod:`.reflection`: Reflection Matte and Reflection Composite (chapter 5).
+- :mod:`.propagation`: Segment, Colorize, Recolor and Tone (chapter 6).
 """
 
 from __future__ import annotations
 
 import importlib
-import pkgutil
+from collections.abc import Iterable
 
-__all__: list[str] = []
+from ...specs import Parameter, Spec
+from ..jobs import Param
 
-for _module in sorted(m.name for m in pkgutil.iter_modules(__path__)):
+__all__ = ["MODULES", "host_param", "job_params"]
+
+#: The job modules, in the order the hosts' menus show their jobs.
+MODULES = ("stains", "weathering", "reflection", "propagation")
+
+
+def host_param(p: Parameter) -> Param:
+    """The dialog parameter of a spec's parameter.
+
+    An open end shows as ``end + step`` (a dialog's range is closed); an ``int``
+    whose default is None (chosen by the method) shows 0 for it.
+    """
+    if p.kind == "color":  # RGB in [0, 1], from a hex text as the core reads it
+        from ...validate import parse_color
+
+        rgb = parse_color(p.default).tolist() if isinstance(p.default, str) else p.default
+        return Param(p.name, p.label, "color", list(rgb), help=p.help)
+    if p.kind == "choice":
+        return Param(p.name, p.label, "choice", p.default, choices=p.choices, help=p.help)
+    if p.kind == "bool":
+        return Param(p.name, p.label, "bool", p.default, help=p.help)
+    low = p.low + p.step if p.low_open else p.low
+    high = p.high - p.step if p.high_open else p.high
+    default = p.default
+    if default is None:
+        low, default = 0, 0
+    return Param(p.name, p.label, p.kind, default, low, high, help=p.help)
+
+
+def job_params(spec: Spec, names: Iterable[str] | None = None) -> tuple[Param, ...]:
+    """The dialog parameters of ``spec``'s parameters called ``names`` (default: all)."""
+    return tuple(host_param(p) for p in spec.select(names))
+
+
+for _module in MODULES:
     importlib.import_module(f"{__name__}.{_module}")

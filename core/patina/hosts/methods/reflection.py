@@ -9,13 +9,15 @@ only the billboard intersection.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from ...reflection import MattingParameters
-from ...reflection.composite import BLUR
+from ...specs.reflection import COMPOSITE as COMPOSITE_SPEC
+from ...specs.reflection import SPEC
 from ..jobs import IMAGE, Input, Job, Output, Param, register
+from . import host_param, job_params
 
-_DEFAULTS = MattingParameters()
 MATTE = "reflection matte"
 _MATTE_OUT = Output("file", MATTE, "the matte, kept with the image for Reflection Composite")
 ALPHA = Output("layer", "Patina reflection alpha", "the Fresnel alpha over the water")
@@ -37,20 +39,13 @@ COMPOSITE = Output("layer", "Patina reflection composite",
             Input("scribbles", help="a layer named 'scribbles': a green stroke on a real "
                   "object, a red stroke on its reflection")),
     params=(
-        Param("ior", "Index of refraction", "float", _DEFAULTS.ior, 1.01, 3.0,
-              help="Of the surface: 1.33 for water, about 1.5 for glass or varnish."),
-        Param("flat", "Flat water", "bool", _DEFAULTS.flat,
-              help="Mirror-calm water: no wave filter, the alpha stays smooth."),
-        Param("kernel", "Wave filter size (0: from the waves)", "int", 0, 0, 41,
-              help="Odd size in pixels of the wave filter, about one wavelength of the "
-                   "waves; 0 measures it."),
+        *job_params(SPEC, ("ior", "flat", "kernel")),
+        # The core estimates T when it is None: a dialog has a switch for that, and a
+        # colour to start from when it is off (a dark blue-grey water).
         Param("estimate_transmission", "Estimate the water colour", "bool", True,
               help="Off: use the colour below (pick it from the near water)."),
-        Param("transmission", "Water colour", "color", [0.1, 0.15, 0.2],
-              help="The water's own colour T, when not estimated."),
-        Param("gradient_min", "Edge threshold", "float", _DEFAULTS.gradient_min, 0.0001, 1.0,
-              help="Smallest squared gradient used under the strokes; lower it for a dark "
-                   "or misty photo."),
+        host_param(replace(SPEC["transmission"], default=(0.1, 0.15, 0.2))),
+        *job_params(SPEC, ("gradient_min",)),
     ),
     outputs=(ALPHA, REFLECTION, TRANSMISSION, _MATTE_OUT),
     command="reflection-matte",
@@ -111,12 +106,7 @@ def _full_layer(pixels: np.ndarray, offset: tuple[int, int], shape: tuple[int, i
             Input("paths", path_roles=("contact",), required=False,
                   help="a path named 'contact' along where an object touches the water"),
             Input("file", MATTE, help="the matte Reflection Matte kept with the image")),
-    params=(
-        Param("height", "Height above the water (px)", "float", 0.0, 0.0, 10000.0,
-              help="Lifts every object off the surface, as for a bird in the air."),
-        Param("blur", "Reflection blur (px)", "float", BLUR, 0.0, 10.0,
-              help="Gaussian prefilter of the reflected colours (small waves soften them)."),
-    ),
+    params=job_params(COMPOSITE_SPEC),
     outputs=(COMPOSITE,),
     command="reflection-composite",
 ))

@@ -2,26 +2,9 @@
 
 from __future__ import annotations
 
-from ...stains.params import RANGES, StainParameters
-from ...stains.render import DEFAULT_COLOR, parse_color
-from ..jobs import IMAGE, SEED, Input, Job, Output, Param, register
-
-_DEFAULTS = StainParameters()
-# (label, tooltip) of each user parameter of thesis §3.1.2, in the dialog's order.
-_TEXTS = {
-    "water_amount": ("Water amount", "Particles per source-line length equal to the image's "
-                     "longer side."),
-    "particle_size": ("Particle size (%)", "Particle diameter in percent of the image's "
-                      "longer side."),
-    "absorptivity": ("Absorptivity", "How fast the wall soaks up the water: larger values "
-                     "give shorter streaks."),
-    "roughness": ("Surface roughness", "How much cracks and joints of the photograph slow and "
-                  "scatter the water."),
-    "deposition_amount": ("Deposition amount", "How much deposit the water lays down: larger "
-                          "values give thicker stains."),
-    "resolvability": ("Deposition resolvability", "How easily deposits dissolve again: larger "
-                      "values blur the stain downwards."),
-}
+from ...specs.stains import SPEC, USER_PARAMETERS
+from ..jobs import IMAGE, SEED, Input, Job, Output, register
+from . import job_params
 
 # The default (realistic) model's grime multiplies the wall's colour, on sRGB values as
 # stains.render.composite does: the flattened image is ``patina stains --out``.
@@ -39,13 +22,7 @@ LAYER = Output("layer", "Patina water stains", "the deposits on transparency, in
     inputs=(IMAGE, Input("paths", path_roles=("source", "terminal", "mesh"),
                          required_paths=("source",),
                          help="paths named 'source...' where the water starts")),
-    params=(
-        *(Param(name, label, "float", getattr(_DEFAULTS, name), *RANGES[name], help=text)
-          for name, (label, text) in _TEXTS.items()),
-        Param("color", "Stain colour", "color", parse_color(DEFAULT_COLOR).tolist(),
-              help=f"Colour of the deposits (default: dirty-water brown {DEFAULT_COLOR})."),
-        SEED,
-    ),
+    params=(*job_params(SPEC, (*USER_PARAMETERS, "color")), SEED),
     outputs=(LAYER,),
     command="stains",
 ))
@@ -56,5 +33,5 @@ def water_stains(inputs, params, session, progress):
     result = water_stains(
         inputs["image"], inputs["paths"]["source"], inputs["paths"].get("terminal", ()),
         mesh=None if mesh is None else mesh[0], color=params["color"], seed=params["seed"],
-        progress=progress, **{name: params[name] for name in _TEXTS})
+        progress=progress, **{name: params[name] for name in USER_PARAMETERS})
     return {LAYER.name: result.layer}

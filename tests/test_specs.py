@@ -1,0 +1,141 @@
+"""One spec per method: the core's checks, the CLI's options and ``--help``, the host jobs'
+parameters and ``docs/parameters.md`` are all made from :mod:`patina.specs`."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import patina
+from patina import specs
+from patina.hosts import JOBS
+from patina.specs import reflection as reflection_spec
+from patina.specs import stains as stains_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Run in a copy of the package whose specs were edited: what each of the four surfaces shows.
+_PROBE = """
+import json
+from patina.cli import build_parser
+from patina.hosts import JOBS
+from patina.specs import document
+import patina
+
+sub = build_parser()._subparsers._group_actions[0].choices
+def option(command, dest):
+    return next(a for a in sub[command]._actions if a.dest == dest)
+
+out = {}
+for command, job, name in (("stains", "water_stains", "absorptivity"),
+                           ("stains", "water_stains", "roughness"),
+                           ("reflection-matte", "reflection_matte", "ior")):
+    action, param = option(command, name), JOBS[job].param(name)
+    out[name] = {"cli_default": action.default, "cli_help": action.help,
+                 "job": [param.default, param.low, param.high]}
+out["core_roughness"] = patina.StainParameters().roughness
+out["core_ior"] = patina.MattingParameters().ior
+for name, make in (("absorptivity", lambda: patina.StainParameters(absorptivity=1.5)),
+                   ("ior", lambda: patina.MattingParameters(ior=4.0))):
+    try:
+        make()
+        out[f"core_accepts_{name}"] = True
+    except patina.InputError:
+        out[f"core_accepts_{name}"] = False
+out["docs"] = document()
+print(json.dumps(out))
+"""
+
+
+def _probe(core: Path) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(core)}
+    run = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
+                         text=True, timeout=300, check=True)
+    return json.loads(run.stdout)
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text(encoding="utf-8")
+    assert text.count(old) == 1, old
+    path.write_text(text.replace(old, new), encoding="utf-8")
+
+
+def test_editing_a_spec_changes_the_core_the_cli_the_jobs_and_the_docs(tmp_path):
+    core = tmp_path / "core"
+    shutil.copytree(Path(patina.__file__).parent, core / "patina",
+                    ignore=shutil.ignore_patterns("__pycache__", "samples"))
+    before = _probe(core)
+    # Widen a range, change two defaults (one with an open end): nothing else is edited.
+    _edit(core / "patina/specs/stains.py", '"absorptivity", "float", 0.2, 0.0, 1.0',
+          '"absorptivity", "float", 0.2, 0.0, 2.0')
+    _edit(core / "patina/specs/stains.py", '"roughness", "float", 5.0,',
+          '"roughness", "float", 6.0,')
+    _edit(core / "patina/specs/reflection.py", '"ior", "float", 1.33, 1.0, 3.0,',
+          '"ior", "float", 1.5, 1.0, 5.0,')
+    after = _probe(core)
+
+    assert before["absorptivity"]["job"] == [0.2, 0.0, 1.0]
+    assert after["absorptivity"]["job"] == [0.2, 0.0, 2.0]
+    assert "[0, 1]" in before["absorptivity"]["cli_help"]
+    assert "[0, 2]" in after["absorptivity"]["cli_help"]
+    assert (before["core_accepts_absorptivity"], after["core_accepts_absorptivity"]) == \
+        (False, True)
+    assert "| k_a, Eq. 3.1 | 0.2 | [0, 1] |" in before["docs"]
+    assert "| k_a, Eq. 3.1 | 0.2 | [0, 2] |" in after["docs"]
+
+    assert [before["roughness"]["cli_default"], before["roughness"]["job"][0],
+            before["core_roughness"]] == [5.0, 5.0, 5.0]
+    assert [after["roughness"]["cli_default"], after["roughness"]["job"][0],
+            after["core_roughness"]] == [6.0, 6.0, 6.0]
+    assert "(default 6)" in after["roughness"]["cli_help"]
+    assert "| r, Eqs. 3.5-3.7 | 6 | [0, 10] |" in after["docs"]
+
+    assert before["ior"]["job"] == [1.33, 1.01, 3.0]  # the open end: low + the dialog's step
+    assert after["ior"]["job"] == [1.5, 1.01, 5.0]
+    assert (before["ior"]["cli_default"], after["ior"]["cli_default"]) == (1.33, 1.5)
+    assert (before["core_ior"], after["core_ior"]) == (1.33, 1.5)
+    assert "(1, 5] (default 1.5)" in after["ior"]["cli_help"]
+    assert (before["core_accepts_ior"], after["core_accepts_ior"]) == (False, True)
+    assert "| n, Eq. 5.6 | 1.5 | (1, 5] |" in after["docs"]
+
+
+def test_the_parameters_page_is_current():
+    page = (ROOT / "docs" / "parameters.md").read_text(encoding="utf-8")
+    assert page == specs.document(), "run: python -m patina.specs docs/parameters.md"
+
+
+@pytest.mark.parametrize("spec", [stains_spec.SPEC, *reflection_spec.SPECS],
+                         ids=lambda s: s.method)
+def test_every_default_lies_in_its_range_and_each_check_uses_the_spec(spec):
+    from patina.validate import check_parameters
+
+    assert check_parameters(spec, {p.name: p.default for p in spec}).keys() == set(spec.names())
+    for p in spec:
+        if p.kind not in ("float", "int") or p.high is None:
+            continue
+        above = p.high + (1 if p.kind == "int" else 1e-6 * max(1.0, abs(p.high)))
+        with pytest.raises(patina.InputError, match=p.name):
+            check_parameters(spec, {p.name: above})
+        if p.low is not None:
+            with pytest.raises(patina.InputError, match=p.name):
+                check_parameters(spec, {p.name: p.low if p.low_open else p.low - 1})
+    with pytest.raises(patina.InputError, match="unknown keyword"):
+        check_parameters(spec, {"no_such_parameter": 1})
+
+
+def test_job_parameters_come_from_the_specs():
+    stains = JOBS["water_stains"]
+    for p in stains_spec.SPEC.select(stains_spec.USER_PARAMETERS):
+        param = stains.param(p.name)
+        assert (param.default, param.low, param.high, param.label, param.help) == \
+            (p.default, p.low, p.high, p.label, p.help)
+    matte = JOBS["reflection_matte"]
+    gradient = reflection_spec.SPEC["gradient_min"]
+    assert matte.param("gradient_min").low == gradient.low + gradient.step
+    assert json.loads(json.dumps(matte.param("kernel").default)) == 0  # 0: from the waves
