@@ -144,3 +144,24 @@ def test_input_error_message_names_argument_expected_and_given():
     err = patina.InputError("mask", "an H x W mask", np.zeros((2, 3, 4)))
     assert str(err) == "mask: expected an H x W mask, got an array of shape (2, 3, 4) and dtype " \
                        "float64"
+
+
+def test_the_parser_is_built_without_importing_the_methods():
+    """``patina --version`` and ``patina COMMAND --help`` import no numpy, torch or numba:
+    the parser comes from the specs (time them with ``python -X importtime``)."""
+    import subprocess
+    import sys
+
+    probe = ("import sys; from patina.cli import build_parser; build_parser(); "
+             "print(sorted(m for m in ('numpy', 'torch', 'numba', 'cv2', 'scipy', 'PIL', "
+             "'patina.stains', 'patina.weathering', 'patina.reflection', 'patina.propagation')"
+             " if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True, timeout=60)
+    assert out.stdout.strip() == "[]"
+    for argv in (["--version"], ["segment", "--help"], ["stains", "--help"]):
+        run = subprocess.run([sys.executable, "-X", "importtime", "-m", "patina", *argv],
+                             capture_output=True, text=True, timeout=60)
+        assert run.returncode == 0
+        imported = {line.split("|")[-1].strip() for line in run.stderr.splitlines()}
+        assert not imported & {"numpy", "torch", "numba", "cv2"}, argv

@@ -8,8 +8,9 @@ matting and compositing on water (:func:`reflection_matte`) and edit
 propagation from strokes (:func:`segment`, :func:`colorize`, :func:`recolor`,
 :func:`tone`). The ``patina`` command and the GIMP 3 and Krita 5 plug-ins sit on top.
 
-Light modules are imported at once; the methods (which pull in torch, numba
-and OpenCV) load on first use.
+Only :mod:`.errors` is imported at once: everything else (numpy, OpenCV, and
+the methods, which pull in torch and numba) loads on first use, so that the
+``patina`` command starts without them.
 """
 
 from __future__ import annotations
@@ -17,14 +18,17 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from . import errors, image, inputs, progress, validate
+from . import errors
 from .errors import Cancelled, InputError, PatinaError
-from .inputs import Scribbles, parse_polyline, read_mask, read_paths, read_scribbles
 
 __version__ = "0.1.0"
 
+#: The submodules imported on first attribute access (``patina.image``).
+_SUBMODULES = ("image", "inputs", "progress", "validate")
 # Public name -> module that defines it, imported on first attribute access.
 _LAZY: dict[str, str] = {
+    "Scribbles": ".inputs", "parse_polyline": ".inputs", "read_mask": ".inputs",
+    "read_paths": ".inputs", "read_scribbles": ".inputs",
     "StainParameters": ".stains", "StainResult": ".stains", "water_stains": ".stains",
     "segment": ".propagation",
     "colorize": ".propagation",
@@ -45,23 +49,17 @@ __all__ = [
     "Cancelled",
     "InputError",
     "PatinaError",
-    "Scribbles",
     "__version__",
     "errors",
-    "image",
-    "inputs",
-    "parse_polyline",
-    "progress",
-    "read_mask",
-    "read_paths",
-    "read_scribbles",
-    "validate",
+    *_SUBMODULES,
 ]
 __all__ += _LAZY
 __all__.sort(key=str.casefold)
 
 
 def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'patina' has no attribute {name!r}")
@@ -71,4 +69,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | set(_SUBMODULES))

@@ -1,7 +1,10 @@
 """The ``patina`` command.
 
-Each subcommand lives in a module of :mod:`patina.commands` that defines
-``register(subparsers)``; the module's parser sets ``func(args) -> int``. The
+Each subcommand lives in a module of :mod:`patina.commands` (the list
+:data:`patina.commands.MODULES`, in ``--help``'s order) that defines
+``register(subparsers)``; the module's parser sets ``func(args) -> int``.
+Building the parser imports no method: ``patina --version`` and
+``patina COMMAND --help`` start in a fraction of a second. The
 CLI is the only place that prints: a wrong argument on the command line, or
 an :class:`patina.InputError` (renamed to the CLI option when it names a
 Python argument), becomes one line on stderr and exit status 2, with nothing
@@ -13,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import pkgutil
 import re
 import sys
 import warnings
@@ -46,9 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"patina {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{commands.__name__}.{info.name}").register(sub)
+    for name in commands.MODULES:
+        importlib.import_module(f"{commands.__name__}.{name}").register(sub)
     for subparser in sub.choices.values():
         subparser.set_defaults(_options=_option_names(subparser))
     return parser

@@ -1,15 +1,15 @@
 """The hosts ``patina install-plugin`` and ``patina doctor`` know, and what they share.
 
-Each host is a module ``_host_<name>.py`` next to this one that calls
-:func:`register` with a :class:`PluginHost`: where the user's plug-ins go, how
-to install the plug-in there and what to report about it. :func:`hosts` finds
-them all, so neither command names a host (and they do not import each other).
+Each host is a module ``_host_<name>.py`` next to this one, listed in
+:data:`HOSTS`, that calls :func:`register` with a :class:`PluginHost`: where
+the user's plug-ins go, how to install the plug-in there and what to report
+about it. :func:`hosts` imports them, so neither command names a host (and
+they do not import each other).
 """
 
 from __future__ import annotations
 
 import importlib
-import pkgutil
 import shutil
 import subprocess
 from collections.abc import Callable
@@ -17,13 +17,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
-from ..hosts import JOBS, JOBS_FILE, STDLIB_MODULES, dump_jobs
 
-__all__ = ["VENDORED", "PluginHost", "hosts", "plugin_source", "python_ok", "register",
+__all__ = ["HOSTS", "VENDORED", "PluginHost", "hosts", "plugin_source", "python_ok", "register",
            "vendor_hosts"]
 
 #: The folder, next to a plug-in, holding its copy of the standard-library part of patina.hosts.
 VENDORED = "patina_hosts"
+#: The hosts by name, with the module that registers each, in the order users see them.
+HOSTS = {"gimp": "_host_gimp", "krita": "_host_krita"}
 
 
 @dataclass(frozen=True)
@@ -66,12 +67,10 @@ def register(host: PluginHost) -> PluginHost:
 
 
 def hosts() -> dict[str, PluginHost]:
-    """Every registered host by name, importing the ``_host_*`` modules on first use."""
-    for info in sorted(pkgutil.iter_modules([str(Path(__file__).parent)]),
-                       key=lambda m: m.name):
-        if info.name.startswith("_host_"):
-            importlib.import_module(f"{__package__}.{info.name}")
-    return dict(sorted(_HOSTS.items()))
+    """Every host of :data:`HOSTS` by name, importing its module on first use."""
+    for module in HOSTS.values():
+        importlib.import_module(f"{__package__}.{module}")
+    return {name: _HOSTS[name] for name in HOSTS}
 
 
 def plugin_source(host: str) -> Path:
@@ -94,6 +93,8 @@ def plugin_source(host: str) -> Path:
 def vendor_hosts(target: Path) -> Path:
     """Copy the standard-library part of :mod:`patina.hosts` into ``target/patina_hosts``
     with the job table of this core (``jobs.json``); returns that folder."""
+    from ..hosts import JOBS, JOBS_FILE, STDLIB_MODULES, dump_jobs
+
     source = Path(__file__).resolve().parents[1] / "hosts"
     folder = target / VENDORED
     folder.mkdir(parents=True)

@@ -4,24 +4,22 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import pkgutil
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from .. import commands
 from ..errors import InputError
-from ..image import to_rgb
-from ..progress import subrange
-from ._common import Outputs, progress_bar
-from ._panels import Panel
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ._panels import Panel
 
 
 def method_panels(progress=None) -> list[Panel]:
-    """Panels from every command module that defines ``demo(progress)``."""
-    modules = [importlib.import_module(f"{commands.__name__}.{m.name}")
-               for m in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name)
-               if not m.name.startswith("_") and m.name != "demo"]
-    demos = [m for m in modules if hasattr(m, "demo")]
+    """Panels from the ``demo(progress)`` of each module of :data:`patina.commands.DEMOS`."""
+    from ..progress import subrange
+
+    demos = [importlib.import_module(f"{commands.__name__}.{name}") for name in commands.DEMOS]
     panels: list[Panel] = []
     for i, module in enumerate(demos):
         panels += module.demo(subrange(progress, i / len(demos), (i + 1) / len(demos)))
@@ -30,7 +28,10 @@ def method_panels(progress=None) -> list[Panel]:
 
 def _fit(array: np.ndarray, cell: int):
     """The array as a Pillow image scaled (up or down) to fit a ``cell`` square."""
+    import numpy as np
     from PIL import Image
+
+    from ..image import to_rgb
 
     im = Image.fromarray(np.round(to_rgb(array) * 255).astype(np.uint8))
     scale = cell / max(im.size)
@@ -44,6 +45,7 @@ def contact_sheet(panels: list[Panel], *, cell: int = 320, pairs: int = 2) -> np
     Each pair has the panel's title above it and a caption under each half
     (``input + strokes`` or ``input + control lines``; ``result``).
     """
+    import numpy as np
     from PIL import Image, ImageDraw, ImageFont
 
     gap, title_h, caption_h = 12, 26, 22
@@ -77,6 +79,9 @@ def _slug(title: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..progress import subrange
+    from ._common import Outputs, progress_bar
+
     outputs = Outputs()
     out = outputs.folder("--out", args.out)
     sheet_path = out / "contact_sheet.png"

@@ -12,8 +12,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..hosts import CONFIG_NAME
-from ._plugins import hosts, python_ok
+from ._plugins import HOSTS, hosts, python_ok
 
 __all__ = ["install"]
 
@@ -37,6 +36,8 @@ def install(host: str, folder: Path | None = None, python: str | None = None) ->
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..hosts import CONFIG_NAME
+
     host = hosts()[args.host]
     folder = Path(args.dir) if args.dir else host.folder()
     target = install(args.host, folder, args.python)
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
-    names = list(hosts())
+    names = list(HOSTS)
     parser = sub.add_parser(
         "install-plugin", help=f"install a host's plug-in for this user ({', '.join(names)})",
         description="Install a host's plug-in for the current user and write its config.")

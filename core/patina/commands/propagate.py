@@ -5,15 +5,15 @@ from __future__ import annotations
 import argparse
 from importlib import resources
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..image import load, load_as
-from ..inputs import read_scribbles
-from ..progress import subrange
 from ._common import Outputs, progress_bar
-from ._panels import Panel, stroke_overlay
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ._panels import Panel
 
 
 def _ev_list(text: str) -> list[float]:
@@ -32,6 +32,9 @@ def _int_list(text: str) -> list[int]:
 
 
 def _strokes(args: argparse.Namespace, image: np.ndarray):
+    from ..image import load_as
+    from ..inputs import read_scribbles
+
     try:
         if args.marked:
             return read_scribbles(marked=load_as(args.marked, "--marked"), like=image)
@@ -47,6 +50,8 @@ def _strokes(args: argparse.Namespace, image: np.ndarray):
 
 def _start(args: argparse.Namespace) -> tuple[Outputs, np.ndarray]:
     """Check the outputs (before any work), then load the image."""
+    from ..image import load_as
+
     outputs = Outputs(inputs=[args.image, args.scribbles, args.marked])
     outputs.file("--out", args.out)
     outputs.folder("--masks-dir", getattr(args, "masks_dir", None))
@@ -174,6 +179,7 @@ def _grabcut(image: np.ndarray, scribbles) -> np.ndarray:
     own start from a mask. Returns the labels (0 or 1) per pixel.
     """
     import cv2
+    import numpy as np
 
     mask = np.full(scribbles.shape, cv2.GC_PR_BGD, np.uint8)
     mask[scribbles.labels > 0] = cv2.GC_FGD
@@ -188,8 +194,14 @@ def _grabcut(image: np.ndarray, scribbles) -> np.ndarray:
 def demo(progress=None) -> list[Panel]:
     """Each application on scikit-image's chelsea (bundled strokes) or the Levin-style rose,
     with the segmentation's peer, cv2.grabCut, on the same strokes beside it."""
+    import numpy as np
+
+    from ..image import load
+    from ..inputs import read_scribbles
+    from ..progress import subrange
     from ..propagation import colorize, recolor, segment, tone
     from ..samples import load_sample
+    from ._panels import Panel, stroke_overlay
 
     cat = load_sample("chelsea")
     strokes_path = resources.files("patina") / "samples" / "chelsea_strokes.png"

@@ -9,22 +9,25 @@ shading.
 from __future__ import annotations
 
 import argparse
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..image import load_as
-from ..inputs import parse_polyline, read_mask
-from ..progress import subrange
-from ..weathering.params import WeatheringParameters
+from ..specs import Spec, add_options
+from ..specs.weathering import SPEC, TRANSFER
 from ._common import Outputs, progress_bar
-from ._panels import Panel
 
-_DEFAULTS = WeatheringParameters()
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ._panels import Panel
 
 
 def _sample(text: str | None, name: str) -> np.ndarray | None:
     """``X,Y`` (a point) or ``"x,y x,y ..."`` (a stroke whose pixels are averaged)."""
+    import numpy as np
+
+    from ..inputs import parse_polyline
+
     if text is None:
         return None
     parts = [p for p in text.replace(",", " ").split() if p]
@@ -73,6 +76,8 @@ def _write(args: argparse.Namespace, result, outputs: Outputs) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..image import load_as
+    from ..inputs import read_mask
     from ..weathering import deweather, weather
 
     outputs = _outputs(args, [args.image, args.roi, args.brush])
@@ -89,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_transfer(args: argparse.Namespace) -> int:
+    from ..image import load_as
+    from ..inputs import read_mask
     from ..weathering import weathering_transfer
 
     outputs = _outputs(args, [args.image, args.roi, args.exemplar, args.exemplar_roi,
@@ -109,12 +116,12 @@ def run_transfer(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_common(parser: argparse.ArgumentParser, *, amount: float) -> None:
-    parser.add_argument("--amount", type=float, default=amount, metavar="T",
-                        help=f"weathering time, 0 (unchanged) to 1 (fully); default {amount:g}")
+def _add_common(parser: argparse.ArgumentParser, spec: Spec) -> None:
+    add_options(parser, spec, ("amount",))
     details = parser.add_mutually_exclusive_group()
-    details.add_argument("--geometric-details", action="store_true", default=True,
-                         help="add or smooth away the fine shading (the default)")
+    details.add_argument("--geometric-details", action="store_true",
+                         default=spec["geometric_details"].default,
+                         help=spec["geometric_details"].help_text() + " (the default)")
     details.add_argument("--no-details", dest="geometric_details", action="store_false",
                          help="reflectance only (Bandeira and Walter), no geometric details")
     parser.add_argument("--brush", metavar="KW.png",
@@ -122,9 +129,7 @@ def _add_common(parser: argparse.ArgumentParser, *, amount: float) -> None:
     parser.add_argument("--sample-rect", type=_rect, metavar="X0,Y0,X1,Y1",
                         help="where the fine shading is sampled (default: a square around the "
                         "most-weathered sample, or the least-weathered one for deweathering)")
-    parser.add_argument("--threshold", type=float, default=_DEFAULTS.threshold, metavar="T",
-                        help="weathering threshold t of Eqs. 4.3-4.5 (default "
-                        f"{_DEFAULTS.threshold:g})")
+    add_options(parser, SPEC, ("threshold",))
     parser.add_argument("--degree", metavar="D.png", help="16-bit grey map of the new degrees")
     parser.add_argument("--out", required=True, metavar="OUT.png", help="the result")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -152,7 +157,7 @@ def register(sub) -> None:
             + ("added" if name == "weather" else "smoothed away") + ".")
         parser.add_argument("image", help="input photograph")
         _add_material(parser, "", "region of interest", required=True)
-        _add_common(parser, amount=0.5)
+        _add_common(parser, SPEC)
         parser.set_defaults(func=run, command=name)
     parser = sub.add_parser(
         "weather-transfer", help="weather an object with another photo's weathering",
@@ -170,13 +175,21 @@ def register(sub) -> None:
                         "(default without --least/--most)")
     degree.add_argument("--no-synthesize-degree", dest="synthesize_degree",
                         action="store_false", help="start from the target's own degrees")
-    _add_common(parser, amount=0.0)
+    _add_common(parser, TRANSFER)
     parser.set_defaults(func=run_transfer)
 
 
 def _disc(shape: tuple[int, int], cx: float, cy: float, radius: float) -> np.ndarray:
+    import numpy as np
+
     yy, xx = np.mgrid[: shape[0], : shape[1]]
     return (((xx - cx) ** 2 + (yy - cy) ** 2) <= radius**2).astype(np.float32)
+
+
+def _whole(shape: tuple[int, int]) -> np.ndarray:
+    import numpy as np
+
+    return np.ones(shape, np.float32)
 
 
 # The demo's scenes, on crops of the bundled samples (crop = y0, y1, x0, x1 of the sample;
@@ -185,7 +198,7 @@ GEAR = {"title": "rusty gear", "sample": "wool_mill_machine", "crop": (190, 350,
         "roi": lambda shape: _disc(shape, 80, 80, 72), "least": (38, 57), "most": (73, 48),
         "amounts": (("weather", 0.85), ("deweather", 0.8))}
 BARK = {"title": "lichen on bark", "sample": "mossy_bark", "crop": (60, 420, 120, 480),
-        "roi": lambda shape: np.ones(shape, np.float32), "least": (110, 320),
+        "roi": lambda shape: _whole(shape), "least": (110, 320),
         "most": (172, 92), "amounts": (("weather", 0.3), ("deweather", 0.8))}
 REGION_COLOR, LEAST_COLOR, MOST_COLOR = (255, 220, 0), (0, 230, 255), (255, 40, 200)
 
@@ -194,6 +207,7 @@ def controls_overlay(roi: np.ndarray, least: tuple[float, float],
                      most: tuple[float, float]) -> np.ndarray:
     """The region's outline (yellow) and the least (cyan) and most (magenta) picks, RGBA."""
     import cv2
+    import numpy as np
     from PIL import Image, ImageDraw
 
     height, width = roi.shape
@@ -217,8 +231,10 @@ def controls_overlay(roi: np.ndarray, least: tuple[float, float],
 
 def demo_panels(scene: dict, progress=None) -> list[Panel]:
     """Weathered and deweathered, Bandeira-Walter's way and with details."""
+    from ..progress import subrange
     from ..samples import load_sample
     from ..weathering import WeatheringSession
+    from ._panels import Panel
 
     y0, y1, x0, x1 = scene["crop"]
     image = load_sample(scene["sample"])[y0:y1, x0:x1]
@@ -240,6 +256,7 @@ def demo_panels(scene: dict, progress=None) -> list[Panel]:
 def concrete_region(image: np.ndarray) -> np.ndarray:
     """The fig-bowl sample's concrete: everything but the (saturated) bowl and a margin."""
     import cv2
+    import numpy as np
     from scipy import ndimage
 
     saturated = cv2.cvtColor(image[:, :, :3], cv2.COLOR_RGB2HSV)[:, :, 1] > 0.45
@@ -249,8 +266,10 @@ def concrete_region(image: np.ndarray) -> np.ndarray:
 
 def transfer_panels(progress=None) -> list[Panel]:
     """The bark's lichen transferred onto concrete (§4.3), with and without details."""
+    from ..progress import subrange
     from ..samples import load_sample
     from ..weathering import WeatheringSession
+    from ._panels import Panel
 
     y0, y1, x0, x1 = BARK["crop"]
     bark = load_sample(BARK["sample"])[y0:y1, x0:x1]
@@ -274,6 +293,8 @@ TRANSFER_AMOUNT = 0.3
 
 def demo(progress=None) -> list[Panel]:
     """Rust on a gear and lichen on bark, de/weathered and transferred, with and without details."""
+    from ..progress import subrange
+
     return demo_panels(GEAR, subrange(progress, 0.0, 0.4)) + \
         demo_panels(BARK, subrange(progress, 0.4, 0.8)) + \
         transfer_panels(subrange(progress, 0.8, 1.0))

@@ -17,6 +17,7 @@ parser from it without importing the methods, and a host plug-in's copy of
 the host layer can read it.
 
 - :mod:`.stains`: water-flow stains (thesis chapter 3).
+- :mod:`.weathering`: weathering with geometric details (thesis chapter 4).
 - :mod:`.reflection`: reflection matting and compositing (thesis chapter 5).
 """
 
@@ -32,7 +33,7 @@ __all__ = ["KINDS", "SPECS", "Parameter", "Spec", "add_options", "load", "markdo
 #: Parameter kinds (the hosts' dialogs show each; see :data:`patina.hosts.jobs.PARAM_KINDS`).
 KINDS = ("float", "int", "bool", "choice", "color")
 #: The spec modules of this package, in the order users see the methods.
-SPECS = ("stains", "reflection")
+SPECS = ("stains", "weathering", "reflection")
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ and new amounts (§4.4).
 from __future__ import annotations
 
 from ..progress import Progress, report, subrange
+from ..specs.weathering import DETAILS, SPEC, TRANSFER
 from .params import WeatheringParameters
 from .session import WeatheringResult, WeatheringSession
 
@@ -22,8 +23,9 @@ __all__ = ["WeatheringParameters", "WeatheringResult", "WeatheringSession", "dew
            "weather", "weathering_transfer"]
 
 
-def weather(image: object, roi: object, least: object, most: object, *, amount: float = 0.5,
-            brush: object = None, geometric_details: bool = True,
+def weather(image: object, roi: object, least: object, most: object, *,
+            amount: float = SPEC["amount"].default,
+            brush: object = None, geometric_details: bool = DETAILS,
             sample_rect: object = "auto", params: WeatheringParameters | None = None,
             seed: int | None = 0, progress: Progress = None, **fields: object
             ) -> WeatheringResult:
@@ -74,8 +76,9 @@ def weather(image: object, roi: object, least: object, most: object, *, amount: 
     return _finish(session, amount, "weather", brush, progress)
 
 
-def deweather(image: object, roi: object, least: object, most: object, *, amount: float = 0.5,
-              brush: object = None, geometric_details: bool = True,
+def deweather(image: object, roi: object, least: object, most: object, *,
+              amount: float = SPEC["amount"].default,
+              brush: object = None, geometric_details: bool = DETAILS,
               sample_rect: object = "auto", params: WeatheringParameters | None = None,
               seed: int | None = 0, progress: Progress = None, **fields: object
               ) -> WeatheringResult:
@@ -103,9 +106,10 @@ def deweather(image: object, roi: object, least: object, most: object, *, amount
 
 def weathering_transfer(image: object, roi: object, exemplar: object, exemplar_roi: object,
                         exemplar_least: object, exemplar_most: object, *,
-                        least: object = None, most: object = None, amount: float = 0.0,
+                        least: object = None, most: object = None,
+                        amount: float = TRANSFER["amount"].default,
                         synthesize_degree: bool | None = None, brush: object = None,
-                        geometric_details: bool = True, sample_rect: object = "auto",
+                        geometric_details: bool = DETAILS, sample_rect: object = "auto",
                         params: WeatheringParameters | None = None, seed: int | None = 0,
                         progress: Progress = None, **fields: object) -> WeatheringResult:
     """Weather a target object with another image's weathering (§4.3).

@@ -11,22 +11,14 @@ import dataclasses
 from dataclasses import dataclass, fields
 
 from ..errors import InputError
-from ..validate import check_number
+from ..specs.weathering import FIELDS, SPEC
+from ..validate import check_parameters
 
 __all__ = ["RANGES", "WeatheringParameters", "parameters"]
 
-# name -> (low, high) of each numeric field (inclusive; the threshold excludes 0).
-RANGES: dict[str, tuple[float, float]] = {
-    "threshold": (0.0, 1.0),
-    "luminance_weight": (0.0, 1.0),
-    "bins": (4, 1024),
-    "smoothness": (0.0, 100.0),
-    "neighbourhood": (3, 15),
-    "passes": (1, 4),
-    "spread": (1.0, 200.0),
-}
-_INTEGERS = ("bins", "neighbourhood", "passes")
-_OPEN_LOW = ("threshold", "smoothness")
+# name -> (low, high) of each numeric field, from the spec (where the open ends are).
+RANGES: dict[str, tuple[float, float]] = {name: (SPEC[name].low, SPEC[name].high)
+                                          for name in FIELDS}
 SCALE_RANGE = (3, 31)  # each extrema window of detail_scales (odd)
 
 
@@ -67,25 +59,19 @@ class WeatheringParameters:
         unweathered ones speed deweathering up).
     """
 
-    threshold: float = 0.5
-    luminance_weight: float = 0.5
-    bins: int = 64
+    threshold: float = SPEC["threshold"].default
+    luminance_weight: float = SPEC["luminance_weight"].default
+    bins: int = SPEC["bins"].default
     detail_scales: tuple[int, ...] = (5,)
-    smoothness: float = 1.0
-    neighbourhood: int = 5
-    passes: int = 1
-    spread: float = 4.0
+    smoothness: float = SPEC["smoothness"].default
+    neighbourhood: int = SPEC["neighbourhood"].default
+    passes: int = SPEC["passes"].default
+    spread: float = SPEC["spread"].default
 
     def __post_init__(self) -> None:
-        for field in fields(self):
-            if field.name in RANGES:
-                low, high = RANGES[field.name]
-                value = check_number(getattr(self, field.name), field.name, low, high,
-                                     integer=field.name in _INTEGERS,
-                                     low_open=field.name in _OPEN_LOW)
-                object.__setattr__(self, field.name, value)
-        if self.neighbourhood % 2 == 0:
-            raise InputError("neighbourhood", "an odd integer", self.neighbourhood)
+        checked = check_parameters(SPEC, {name: getattr(self, name) for name in FIELDS})
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
         scales = self.detail_scales
         low, high = SCALE_RANGE
         if (isinstance(scales, str) or not hasattr(scales, "__len__") or not scales

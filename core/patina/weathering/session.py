@@ -9,11 +9,13 @@ import numpy as np
 from ..errors import InputError
 from ..image import rgb_to_lab
 from ..progress import Progress, check_progress, report, subrange
+from ..specs.weathering import DETAILS, SPEC
 from ..validate import (
     as_image,
     as_mask,
     check_choice,
     check_number,
+    check_parameters,
     check_seed,
     join_alpha,
     split_alpha,
@@ -240,7 +242,7 @@ class WeatheringSession:
     """
 
     def __init__(self, image: object, roi: object, least: object, most: object, *,
-                 geometric_details: bool = True, sample_rect: object = "auto",
+                 geometric_details: bool = DETAILS, sample_rect: object = "auto",
                  params: WeatheringParameters | None = None, seed: int | None = 0,
                  progress: Progress = None, _transfer: dict | None = None,
                  **fields: object) -> None:
@@ -292,7 +294,7 @@ class WeatheringSession:
     def transfer(cls, image: object, roi: object, exemplar: object, exemplar_roi: object,
                  exemplar_least: object, exemplar_most: object, *, least: object = None,
                  most: object = None, synthesize_degree: bool | None = None,
-                 geometric_details: bool = True, sample_rect: object = "auto",
+                 geometric_details: bool = DETAILS, sample_rect: object = "auto",
                  params: WeatheringParameters | None = None, seed: int | None = 0,
                  progress: Progress = None, **fields: object) -> WeatheringSession:
         """A session that weathers ``image`` with the weathering of ``exemplar`` (§4.3).
@@ -404,7 +406,7 @@ class WeatheringSession:
             The edited image (a new array).
         """
         weathering = self._mode(mode)
-        amount = check_number(amount, "amount", 0.0, 1.0)
+        amount = check_parameters(SPEC, {"amount": amount})["amount"]
         factor: np.ndarray | float = 1.0
         if brush is not None:
             y0, y1, x0, x1 = self._target.window

@@ -9,26 +9,23 @@ repainted ``brush`` layer) skips the preprocessing.
 
 from __future__ import annotations
 
-import inspect
+from dataclasses import replace
 
-from ...weathering import weather, weathering_transfer
+from ...specs.weathering import SPEC, TRANSFER
+from ...weathering import weathering_transfer
 from ..jobs import IMAGE, SEED, Input, Job, Output, Param, register
-
-_WEATHER = inspect.signature(weather).parameters
-_TRANSFER = inspect.signature(weathering_transfer).parameters
+from . import host_param
 
 REGION = Input("region", help="the selection: the region to work on, one material")
 POINTS = Input("point_pair", "weathering",
                help="a path of two points: the least, then the most weathered")
-DETAILS = Param("geometric_details", "Geometric details", "bool",
-                _WEATHER["geometric_details"].default,
-                help="Add (or smooth away) the weathered surface's fine shading; off: "
-                     "reflectance only (Bandeira and Walter).")
+DETAILS = host_param(SPEC["geometric_details"])
 MODES = (("weather", "Weather"), ("deweather", "Deweather"))
 
 
-def _amount(default: float, text: str) -> Param:
-    return Param("amount", "Amount", "float", default, 0.0, 1.0, help=text)
+def _amount(text: str) -> Param:
+    """The spec's amount, with what it does in this job as the tooltip."""
+    return host_param(replace(SPEC["amount"], help=text))
 
 
 def _layer(name: str) -> Output:
@@ -63,8 +60,8 @@ WEATHERED = _layer("Patina weathered")
     "rise by the amount, the colours follow the region's own appearance map and the "
     "weathered surface's fine shading (rust, moss) is added where weathering progresses.",
     inputs=(IMAGE, REGION, POINTS),
-    params=(_amount(_WEATHER["amount"].default, "Weathering time: 0 leaves the layer as it "
-                    "is, 1 weathers every pixel fully."), DETAILS, SEED),
+    params=(_amount("Weathering time: 0 leaves the layer as it is, 1 weathers every pixel "
+                    "fully."), DETAILS, SEED),
     outputs=(WEATHERED,),
     command="weather",
 ))
@@ -82,8 +79,8 @@ DEWEATHERED = _layer("Patina deweathered")
     "points of the path 'weathering' fall by the amount, the colours return to the least "
     "weathered ones and the weathered surface's roughness is smoothed away.",
     inputs=(IMAGE, REGION, POINTS),
-    params=(_amount(_WEATHER["amount"].default, "Time going back: 1 takes every pixel to "
-                    "the least weathered state."), DETAILS, SEED),
+    params=(_amount("Time going back: 1 takes every pixel to the least weathered state."),
+            DETAILS, SEED),
     outputs=(DEWEATHERED,),
     command="deweather",
 ))
@@ -104,7 +101,7 @@ BRUSHED = _layer("Patina weathering brush")
     inputs=(IMAGE, REGION, POINTS,
             Input("mask_layer", "brush", help="a layer named 'brush': white (or paint) where "
                   "to weather")),
-    params=(_amount(_WEATHER["amount"].default, "Weathering time where the brush is white."),
+    params=(_amount("Weathering time where the brush is white."),
             Param("mode", "Mode", "choice", "weather", choices=MODES,
                   help="Weather or deweather under the brush."), DETAILS, SEED),
     outputs=(BRUSHED,),
@@ -133,8 +130,7 @@ TRANSFERRED = _layer("Patina weathering transfer")
                   help="a path of two points on the exemplar: least, then most weathered"),
             Input("point_pair", "weathering", required=False,
                   help="the region's own least and most weathered points (optional)")),
-    params=(_amount(_TRANSFER["amount"].default, "Weathering time added to the exemplar's "
-                    "pattern."), DETAILS, SEED),
+    params=(host_param(TRANSFER["amount"]), DETAILS, SEED),
     outputs=(TRANSFERRED,),
     command="weather-transfer",
 ))
