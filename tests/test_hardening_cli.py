@@ -203,14 +203,12 @@ def test_warnings_before_an_error_are_not_printed(inputs, tmp_path, monkeypatch)
     import warnings
 
     from patina import InputError
-    from patina.commands import stains
-
     def noisy_load(path, name):
         np.float32(1e38) * np.float32(10)  # NumPy's overflow RuntimeWarning
         warnings.warn("something odd", UserWarning, stacklevel=1)
         raise InputError(name, "a photo", str(path))
 
-    monkeypatch.setattr(stains, "load_as", noisy_load)
+    monkeypatch.setattr(image, "load_as", noisy_load)  # the command loads through it
     code, err = _run(["stains", str(inputs / "wall.png"), "--source", "1,2 9,2", "--out",
                       str(tmp_path / "o.png")])
     assert code == 2 and err.count("\n") == 1 and "Warning" not in err, err

@@ -20,7 +20,7 @@ from patina import InputError, image, validate
 @pytest.fixture
 def small_limit(monkeypatch):
     """A 100-pixel limit, so small files stand for bombs."""
-    monkeypatch.setattr(image, "MAX_PIXELS", 100)
+    monkeypatch.setattr(validate, "MAX_PIXELS", 100)
 
 
 def _file(tmp_path, name: str, pil_format: str, size=(20, 10), mode="RGB", **kwargs):
@@ -60,16 +60,16 @@ def test_every_loader_checks_the_limit(tmp_path, small_limit, name, pil_format, 
     path = _file(tmp_path, name, pil_format, **kwargs)
     with pytest.raises(InputError, match=r"20 x 10 = 200 pixels.*at most 100|at most 100.*200"):
         image.load(path)
-    image.MAX_PIXELS = 200
+    validate.MAX_PIXELS = 200
     assert image.load(path).shape[:2] == (10, 20)
 
 
 def test_big_endian_tiff_and_float_tiff_sizes_are_read(tmp_path, small_limit):
     data = np.zeros((10, 20, 3), np.float32)
-    image.MAX_PIXELS = 10**6
+    validate.MAX_PIXELS = 10**6
     image.save(tmp_path / "f.tif", data, bits=32)
     Image.new("L", (20, 10)).save(tmp_path / "be.tif", tiffinfo={}, format="TIFF")
-    image.MAX_PIXELS = 199
+    validate.MAX_PIXELS = 199
     for name in ("f.tif", "be.tif"):
         with pytest.raises(InputError, match="20 x 10 = 200 pixels"):
             image.load(tmp_path / name)
@@ -98,7 +98,7 @@ def test_limit_from_the_environment(tmp_path):
 
 def test_arrays_over_the_limit_are_refused_without_a_copy(small_limit):
     # A zero-stride view: 400 megapixels that take no memory; converting it would take 4.8 GB.
-    image.MAX_PIXELS = 200_000_000
+    validate.MAX_PIXELS = 200_000_000
     big = np.broadcast_to(np.zeros((1, 1, 3), np.float32), (20000, 20000, 3))
     with pytest.raises(InputError, match="20000 x 20000 = 400,000,000 pixels"):
         validate.as_image(big)

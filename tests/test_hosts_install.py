@@ -25,7 +25,7 @@ def test_install_lays_out_the_plugin_as_gimp_requires(tmp_path):
     assert script.read_text().startswith("#!/usr/bin/env python3\n")
     assert read_config(folder)["python"] == sys.executable
     assert sorted(p.name for p in (folder / "patina_hosts").glob("*.py")) == \
-        ["__init__.py", "jobs.py", "protocol.py", "remote.py", "roles.py"]
+        ["__init__.py", "jobs.py", "naming.py", "protocol.py", "remote.py", "roles.py"]
     # installing again replaces the folder
     (folder / "stale.txt").write_text("x")
     gimp.install(tmp_path, sys.executable)

@@ -23,7 +23,6 @@ from .errors import InputError
 from .validate import CONVERSION_ERRORS, as_image, check_flag, join_alpha, split_alpha
 
 __all__ = [
-    "MAX_PIXELS",
     "check_output_path",
     "check_writable_folder",
     "encode",
@@ -57,27 +56,9 @@ _OTHER_SIGNATURES = (
 _WRITABLE = {".png": (8, 16), ".tif": (8, 16, 32), ".tiff": (8, 16, 32)}
 # ITU-R BT.709 / sRGB luma weights.
 _LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
-_DEFAULT_MAX_PIXELS = 200_000_000
 # Decoding peaks at the decoded integers plus their float32 copy: at most 4 channels of
 # 16 bits and 4 of float32.
 _DECODE_BYTES_PER_PIXEL = 4 * 2 + 4 * 4
-
-
-def _max_pixels_from_environment() -> int | None:
-    """PATINA_MAX_PIXELS, or the default; None (refuse every image) if it is not a number."""
-    text = os.environ.get("PATINA_MAX_PIXELS")
-    if text is None or not text.strip():
-        return _DEFAULT_MAX_PIXELS
-    try:
-        value = int(float(text))
-    except (ValueError, OverflowError):
-        return None
-    return value if value > 0 else None
-
-
-#: Largest image, in pixels, that :func:`load` decodes and the methods accept (checked from
-#: the file's header, before decoding). ``PATINA_MAX_PIXELS`` sets it at import.
-MAX_PIXELS: int | None = _max_pixels_from_environment()
 
 PathLike = str | os.PathLike
 
@@ -167,7 +148,7 @@ def load(path: PathLike) -> np.ndarray:
     ------
     InputError
         The file is missing, a folder, of another format (GIF, WebP, ...), larger
-        than :data:`MAX_PIXELS` (checked from its header, before decoding), or
+        than :data:`patina.validate.MAX_PIXELS` (checked from its header, before decoding), or
         cannot be decoded.
 
     Examples

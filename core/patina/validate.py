@@ -18,9 +18,28 @@ from .errors import InputError
 #: What converting a caller's value to a number or an array may raise (``float("x")``,
 #: ragged lists, ``float(10**400)``): catch these and raise :class:`InputError` instead.
 CONVERSION_ERRORS = (TypeError, ValueError, OverflowError)
+_DEFAULT_MAX_PIXELS = 200_000_000
+
+
+def _max_pixels_from_environment() -> int | None:
+    """PATINA_MAX_PIXELS, or the default; None (refuse every image) if it is not a number."""
+    text = os.environ.get("PATINA_MAX_PIXELS")
+    if text is None or not text.strip():
+        return _DEFAULT_MAX_PIXELS
+    try:
+        value = int(float(text))
+    except (ValueError, OverflowError):
+        return None
+    return value if value > 0 else None
+
+
+#: Largest image, in pixels, that :func:`patina.image.load` decodes and the methods accept
+#: (checked from the file's header, before decoding). ``PATINA_MAX_PIXELS`` sets it at import.
+MAX_PIXELS: int | None = _max_pixels_from_environment()
 
 __all__ = [
     "CONVERSION_ERRORS",
+    "MAX_PIXELS",
     "as_image",
     "as_mask",
     "available_memory",
@@ -38,14 +57,12 @@ __all__ = [
 
 
 def check_pixels(height: int, width: int, name: str = "image", detail: str = "") -> None:
-    """Refuse an image larger than ``patina.image.MAX_PIXELS`` pixels, before any work.
+    """Refuse an image larger than :data:`MAX_PIXELS` pixels, before any work.
 
     The limit (default 200 megapixels) is set by the environment variable
-    ``PATINA_MAX_PIXELS`` at import, or by assigning ``patina.image.MAX_PIXELS``.
+    ``PATINA_MAX_PIXELS`` at import, or by assigning ``patina.validate.MAX_PIXELS``.
     """
-    from . import image  # the limit lives with the loaders; image imports this module
-
-    limit = image.MAX_PIXELS
+    limit = MAX_PIXELS
     if limit is None:
         raise InputError("PATINA_MAX_PIXELS", "a positive whole number of pixels",
                          os.environ.get("PATINA_MAX_PIXELS"))
@@ -176,7 +193,7 @@ def as_image(
     ------
     InputError
         Wrong dimensionality or channel count, too small, NaN or infinity,
-        values outside [0, 1], more than ``patina.image.MAX_PIXELS`` pixels, or a
+        values outside [0, 1], more than :data:`MAX_PIXELS` pixels, or a
         working set that does not fit in memory.
     """
     try:

@@ -7,10 +7,10 @@ top-level imports are the standard library and :mod:`patina.specs` only
 (numpy, OpenCV and the methods are imported by the functions that run), so
 that building the parser for ``patina --version`` or ``--help`` stays fast.
 
-- :mod:`.stains`: ``stains`` (thesis chapter 3).
-- :mod:`.weathering`: ``weather``, ``deweather``, ``weather-transfer`` (chapter 4).
+- :mod:`.propagate`: ``segment``, ``colorize``, ``recolor``, ``tone`` (thesis chapter 6).
 - :mod:`.reflection`: ``reflection-matte``, ``reflection-composite`` (chapter 5).
-- :mod:`.propagate`: ``segment``, ``colorize``, ``recolor``, ``tone`` (chapter 6).
+- :mod:`.stains`: ``stains`` (chapter 3).
+- :mod:`.weathering`: ``weather``, ``deweather``, ``weather-transfer`` (chapter 4).
 - :mod:`.demo`: ``demo``, every method's demo on the bundled samples.
 - :mod:`.install_plugin`: ``install-plugin`` (:mod:`._plugins`, :mod:`._host_gimp`,
   :mod:`._host_krita`: the hosts it installs into).
@@ -19,16 +19,17 @@ that building the parser for ``patina --version`` or ``--help`` stays fast.
   :mod:`._panels`: the demo's panels.
 """
 
-#: The command modules, in the order ``patina --help`` lists their commands.
+#: The command modules, in the order ``patina --help`` lists their commands (the methods in
+#: the hosts' menu order, then the tools).
 MODULES = [
+    "propagate",
+    "reflection",
     "stains",
     "weathering",
-    "reflection",
-    "propagate",
     "demo",
     "install_plugin",
     "doctor",
 ]
 #: The modules whose ``demo(progress)`` make ``patina demo``'s panels, in the contact
-#: sheet's order (files 00_... are segmentation, then reflection, stains, weathering).
+#: sheet's order (the same).
 DEMOS = ["propagate", "reflection", "stains", "weathering"]

@@ -93,13 +93,15 @@ def plugin_source(host: str) -> Path:
 def vendor_hosts(target: Path) -> Path:
     """Copy the standard-library part of :mod:`patina.hosts` into ``target/patina_hosts``
     with the job table of this core (``jobs.json``); returns that folder."""
-    from ..hosts import JOBS, JOBS_FILE, STDLIB_MODULES, dump_jobs
+    from ..hosts import JOBS, JOBS_FILE, SHARED_MODULES, STDLIB_MODULES, dump_jobs
 
-    source = Path(__file__).resolve().parents[1] / "hosts"
+    package = Path(__file__).resolve().parents[1]
     folder = target / VENDORED
     folder.mkdir(parents=True)
     for module in STDLIB_MODULES:
-        shutil.copyfile(source / f"{module}.py", folder / f"{module}.py")
+        shutil.copyfile(package / "hosts" / f"{module}.py", folder / f"{module}.py")
+    for module in SHARED_MODULES:
+        shutil.copyfile(package / f"{module}.py", folder / f"{module}.py")
     (folder / JOBS_FILE).write_text(dump_jobs(JOBS.values()), encoding="utf-8")
     return folder
 

@@ -11,11 +11,12 @@
   the bridge's files and lines, :class:`JobError` and :class:`JobCancelled`.
 - :mod:`.remote`: running a job through ``python -m patina.bridge``.
 - :mod:`.run`: running a job with the core in this Python (:func:`run_job`),
-  sessions kept per document.
+  sessions kept per document; :mod:`.files`: the bytes of a ``file`` output.
 
 :mod:`.jobs`, :mod:`.roles`, :mod:`.protocol`, :mod:`.remote` and this module are
-standard-library only and import nothing outside this package: ``patina
-install-plugin`` copies them next to a plug-in whose host Python has no numpy,
+standard-library only and import nothing outside this package but
+:mod:`patina.naming` (the naming rules the core's SVG reader shares): ``patina
+install-plugin`` copies them, with that module, next to a plug-in whose host Python has no numpy,
 with the job table as ``jobs.json`` (written from :data:`JOBS` of the installed
 core), which this module loads there instead of :mod:`.methods`.
 
@@ -111,8 +112,10 @@ from .roles import (
     role,
 )
 
-#: The modules a plug-in needs without the core (what ``install-plugin`` copies).
+#: The modules a plug-in needs without the core (what ``install-plugin`` copies), and
+#: :mod:`patina.naming`, copied into the same folder (:mod:`.roles` imports it there).
 STDLIB_MODULES = ("__init__", "jobs", "protocol", "remote", "roles")
+SHARED_MODULES = ("naming",)
 #: The job table next to a plug-in's copy of this package.
 JOBS_FILE = "jobs.json"
 
@@ -132,13 +135,55 @@ def _load_methods() -> None:  # the core: every method's jobs register themselve
 JOBS.loader = _load_table if _TABLE.is_file() else _load_methods
 
 __all__ = [
-    "BLEND_MODES", "COMPOSITE_SPACES", "CONFIG_NAME", "JOBS", "JOBS_FILE", "PATH_ROLES", "ROLES",
-    "SCRIBBLES_LAYER", "STDLIB_MODULES", "Bridge", "Host", "Input", "Job", "JobCancelled",
-    "JobError", "Output", "Param", "PlacedLayer", "Raster", "Request", "Result", "action_name",
-    "bridge", "check_params", "close_bridges", "collect", "dump_jobs", "get_job", "is_named",
-    "load_jobs", "load_request", "load_result", "parse_line", "path_role", "procedure_name",
-    "progress_line", "property_name", "read_config", "read_npy", "register", "role", "run_job",
-    "run_remote", "save_request", "save_result", "session_socket", "write_config", "write_npy",
+    "BLEND_MODES",
+    "COMPOSITE_SPACES",
+    "CONFIG_NAME",
+    "JOBS",
+    "JOBS_FILE",
+    "PATH_ROLES",
+    "ROLES",
+    "SCRIBBLES_LAYER",
+    "SHARED_MODULES",
+    "STDLIB_MODULES",
+    "Bridge",
+    "Host",
+    "Input",
+    "Job",
+    "JobCancelled",
+    "JobError",
+    "Output",
+    "Param",
+    "PlacedLayer",
+    "Raster",
+    "Request",
+    "Result",
+    "action_name",
+    "bridge",
+    "check_params",
+    "close_bridges",
+    "collect",
+    "dump_jobs",
+    "get_job",
+    "is_named",
+    "load_jobs",
+    "load_request",
+    "load_result",
+    "parse_line",
+    "path_role",
+    "procedure_name",
+    "progress_line",
+    "property_name",
+    "read_config",
+    "read_npy",
+    "register",
+    "role",
+    "run_job",
+    "run_remote",
+    "save_request",
+    "save_result",
+    "session_socket",
+    "write_config",
+    "write_npy",
 ]
 
 

@@ -32,24 +32,15 @@ from typing import Any, NamedTuple, Protocol
 from .jobs import Input, Job, Param, get_job
 from .protocol import JobError, Raster, Request
 
+try:  # the core: the naming rules live below both the SVG reader and this layer
+    from ..naming import PATH_ROLES, POINT_ROLES, SCRIBBLES_LAYER, is_named, path_role
+except ImportError:  # a plug-in's copy of this package, with naming.py copied into it
+    from .naming import PATH_ROLES, POINT_ROLES, SCRIBBLES_LAYER, is_named, path_role
+
 __all__ = ["PATH_ROLES", "POINT_ROLES", "ROLES", "SCRIBBLES_LAYER", "Host", "PlacedLayer",
            "Role", "action_name", "check_params", "collect", "is_named", "path_role",
            "procedure_name", "property_name", "role"]
 
-SCRIBBLES_LAYER = "scribbles"
-PATH_ROLES = ("source", "terminal", "mesh", "contact")
-#: Roles whose path gives its anchor points (all strokes joined), not polylines.
-POINT_ROLES = ("mesh",)
-
-
-def is_named(name: str, prefix: str) -> bool:
-    """Whether a host item called ``name`` belongs to ``prefix`` (case and spaces ignored)."""
-    return name.strip().lower().startswith(prefix.lower())
-
-
-def path_role(name: str) -> str | None:
-    """The role of a path from its name: ``Source 2`` -> ``source``; None if it has none."""
-    return next((role for role in PATH_ROLES if is_named(name, role)), None)
 
 
 def procedure_name(job: Job) -> str:
@@ -282,7 +273,7 @@ def _file_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> obj
     data = request.files.get(item.key)
     if data is None:
         return None
-    from .run import unpack_file
+    from .files import unpack_file  # numpy: only where the core runs the job
 
     return unpack_file(data, item.key)
 

@@ -27,7 +27,6 @@ A runner is ``runner(inputs, params, session, progress) -> {output key: value}``
 from __future__ import annotations
 
 import hashlib
-import io
 from collections import OrderedDict
 from collections.abc import Mapping
 
@@ -36,6 +35,7 @@ import numpy as np
 from ..errors import Cancelled, PatinaError
 from ..progress import Progress
 from ..validate import join_alpha, split_alpha
+from .files import pack_file, unpack_file
 from .jobs import RUNNERS, Job, get_job
 from .protocol import JobCancelled, JobError, Raster, Request, Result
 from .roles import ROLES, check_params
@@ -70,29 +70,6 @@ def from_array(array: np.ndarray, dtype: str = "<f4", alpha: bool = False) -> Ra
         values = np.rint(np.clip(values, 0.0, 1.0) * np.iinfo(np.dtype(dtype)).max)
     values = np.ascontiguousarray(values, dtype=dtype)
     return Raster(values.tobytes(), *values.shape, dtype=dtype)
-
-
-def pack_file(arrays: Mapping[str, object]) -> bytes:
-    """A ``file`` output's arrays as the bytes a host keeps (a compressed .npz)."""
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **{k: np.asarray(v) for k, v in arrays.items()})
-    return buffer.getvalue()
-
-
-def unpack_file(data: bytes, name: str = "file") -> dict[str, np.ndarray]:
-    """The arrays of :func:`pack_file`'s bytes.
-
-    Raises
-    ------
-    JobError
-        The bytes are not such a file (damaged, or written by something else).
-    """
-    try:
-        with np.load(io.BytesIO(data), allow_pickle=False) as archive:
-            return {k: archive[k] for k in archive.files}
-    except (OSError, ValueError, EOFError) as err:
-        raise JobError(f"the file {name!r} kept with the image is unreadable ({err}); run "
-                       "the job that makes it again") from None
 
 
 def fingerprint(*arrays: np.ndarray) -> str:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..naming import path_role
 from ..validate import check_number
 
 __all__ = ["MAX_FILE_POINTS", "MAX_PATH_POINTS", "read_paths"]
@@ -415,10 +416,8 @@ def _viewbox_matrix(root: ET.Element) -> np.ndarray:
 
 
 def _role(element: ET.Element) -> str:
-    """The element's role: a host role its name starts with (``hosts.roles.path_role``, the
-    one rule the plug-ins use too), else its name up to its first ``-`` or digit."""
-    from ..hosts.roles import path_role  # standard-library only; lazy: hosts imports the core
-
+    """The element's role: a host role its name starts with (:func:`patina.naming.path_role`,
+    the one rule the plug-ins use too), else its name up to its first ``-`` or digit."""
     name = element.get(_INKSCAPE_LABEL) or element.get("id") or ""
     return path_role(name) or re.match(r"[^-0-9]*", name.strip()).group(0).strip().lower()
 

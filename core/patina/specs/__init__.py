@@ -33,7 +33,7 @@ __all__ = ["KINDS", "SPECS", "Parameter", "Spec", "add_options", "load", "markdo
 #: Parameter kinds (the hosts' dialogs show each; see :data:`patina.hosts.jobs.PARAM_KINDS`).
 KINDS = ("float", "int", "bool", "choice", "color")
 #: The spec modules of this package, in the order users see the methods.
-SPECS = ("stains", "weathering", "reflection")
+SPECS = ("reflection", "stains", "weathering")
 
 
 @dataclass(frozen=True)

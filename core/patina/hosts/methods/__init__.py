@@ -6,10 +6,10 @@ their runners) to :data:`patina.hosts.JOBS`. A job's parameters are made from
 the method's spec (:mod:`patina.specs`) by :func:`job_params`, so they cannot
 drift from the core, the CLI or the docs.
 
-- :mod:`.stains`: Water Stains (thesis chapter 3).
-- :mod:`.weathering`: Weather, Deweather, Weathering Transfer and the brush (chapter 4).
+- :mod:`.propagation`: Segment, Colorize, Recolor and Tone (thesis chapter 6).
 - :mod:`.reflection`: Reflection Matte and Reflection Composite (chapter 5).
-- :mod:`.propagation`: Segment, Colorize, Recolor and Tone (chapter 6).
+- :mod:`.stains`: Water Stains (chapter 3).
+- :mod:`.weathering`: Weather, Deweather, Weathering Brush and Transfer (chapter 4).
 """
 
 from __future__ import annotations
@@ -22,8 +22,9 @@ from ..jobs import Param
 
 __all__ = ["MODULES", "host_param", "job_params"]
 
-#: The job modules, in the order the hosts' menus show their jobs.
-MODULES = ("stains", "weathering", "reflection", "propagation")
+#: The job modules, in the order the hosts' menus show their jobs (as ``patina --help``
+#: and the demo show the methods).
+MODULES = ("propagation", "reflection", "stains", "weathering")
 
 
 def host_param(p: Parameter) -> Param:
