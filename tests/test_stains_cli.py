@@ -92,8 +92,8 @@ def test_cli_model_and_layer_blend(tmp_path, wall, model):
 @pytest.mark.parametrize("extra, message", [
     (["--source", "10,5 10,5"],
      "--source: expected a line of non-zero length, got [[10.0, 5.0], [10.0, 5.0]]"),
-    (["--source", "10,5 95,5"],
-     "--source: expected a line inside the 80 x 60 image, got [[10.0, 5.0], [95.0, 5.0]]"),
+    (["--source", "90,5 95,5"],
+     "--source: expected a line crossing the 80 x 60 image, got [[90.0, 5.0], [95.0, 5.0]]"),
     (["--source", "10,5 70,5", "--mesh", "0,0 40,20 60,30 0,59"],
      "--mesh: expected four corners forming a convex quadrilateral (top-left, top-right, "
      "bottom-right, bottom-left), got [[0.0, 0.0], [40.0, 20.0], [60.0, 30.0], [0.0, 59.0]] "

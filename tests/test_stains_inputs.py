@@ -12,10 +12,24 @@ LINE = [np.array([[10.0, 5.0], [70.0, 5.0]])]
 
 
 def test_source_outside_the_image():
-    with pytest.raises(patina.InputError, match=r"sources\[0\]: expected a line inside"):
-        patina.water_stains(IMG, [np.array([[10.0, 5.0], [95.0, 5.0]])])
-    with pytest.raises(patina.InputError, match=r"sources\[1\]: expected a line inside"):
+    with pytest.raises(patina.InputError, match=r"sources\[1\]: expected a line crossing"):
         patina.water_stains(IMG, [*LINE, np.array([[10.0, -3.0], [20.0, -3.0]])])
+    with pytest.raises(patina.InputError, match=r"sources\[0\]: expected a line crossing"):
+        patina.water_stains(IMG, [np.array([[79.5, 5.0], [95.0, 5.0]])])  # touches its edge
+
+
+def test_a_source_line_leaving_the_image_is_clipped_at_it():
+    # As a terminal line is: the part inside emits exactly as the clipped line does.
+    leaving = patina.water_stains(IMG, [np.array([[10.0, 5.0], [95.0, 5.0]])])
+    clipped = patina.water_stains(IMG, [np.array([[10.0, 5.0], [79.5, 5.0]])])
+    assert leaving.particles == clipped.particles > 0
+    np.testing.assert_array_equal(leaving.density, clipped.density)
+    # An arc through the image and out of it and back: two pieces, both emitting.
+    t = np.linspace(0.0, np.pi, 50)
+    arc = np.stack([40 + 50 * np.cos(t), 30 - 40 * np.sin(t)], axis=1)
+    result = patina.water_stains(IMG, [arc])
+    assert result.particles > 0 and result.density[:, :20].max() > 0 and \
+        result.density[:, 60:].max() > 0
 
 
 def test_zero_length_lines():

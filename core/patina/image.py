@@ -228,7 +228,15 @@ def load_as(path: PathLike, name: str) -> np.ndarray:
         if not (fmt == "PNG" and raw[25] == 3):
             import cv2
 
-            decoded = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+            # OpenCV logs its own warning line for a damaged file (a truncated PNG) before
+            # returning None; Pillow below then gives the one message of Patina's.
+            logging = cv2.utils.logging
+            level = logging.getLogLevel()
+            logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+            try:
+                decoded = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+            finally:
+                logging.setLogLevel(level)
             if decoded is not None:
                 return _from_cv2(decoded)
     from PIL import UnidentifiedImageError

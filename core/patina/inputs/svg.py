@@ -6,7 +6,8 @@ and arcs are flattened within a tolerance (SVG 1.1, appendix F.6 for arcs).
 
 The file is hostile until read: every number must be finite, flattening has
 a cap on points per path and per file (:data:`MAX_PATH_POINTS`,
-:data:`MAX_FILE_POINTS`) checked before anything is allocated, the element
+:data:`MAX_FILE_POINTS`) checked before anything is allocated, a cap on the
+lines a file holds (:data:`MAX_LINES`: each one costs the methods' work), the element
 tree is walked without recursion, and arithmetic is arranged so that values
 up to the largest float (radii down to the smallest) neither overflow nor
 divide by zero; whatever still leaves the float range is refused.
@@ -26,12 +27,15 @@ from ..errors import InputError
 from ..naming import path_role
 from ..validate import check_number
 
-__all__ = ["MAX_FILE_POINTS", "MAX_PATH_POINTS", "read_paths"]
+__all__ = ["MAX_FILE_POINTS", "MAX_LINES", "MAX_PATH_POINTS", "read_paths"]
 
 #: Most points one path element may flatten to (a curve past it is refused, not truncated).
 MAX_PATH_POINTS = 200_000
 #: Most points a whole SVG file may flatten to.
 MAX_FILE_POINTS = 2_000_000
+#: Most polylines (paths and subpaths) a file may hold: each source line of ``patina stains``
+#: emits water, and 5,000 of them ran a minute without a word; refused at once instead.
+MAX_LINES = 1_000
 
 _INKSCAPE_LABEL = "{http://www.inkscape.org/namespaces/inkscape}label"
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
@@ -526,6 +530,7 @@ def read_paths(svg: str | os.PathLike | bytes, *, tolerance: float = 0.25
     tolerance = check_number(tolerance, "tolerance", 0, low_open=True)
     root = _document(svg)
     result: dict[str, list[np.ndarray]] = {}
+    count = 0
     budget = _Budget()
     top = _viewbox_matrix(root) if _local(root.tag) == "svg" else np.eye(3)
     # Overflow shows as inf and is refused below: NumPy need not warn about it on the way.
@@ -542,6 +547,11 @@ def read_paths(svg: str | os.PathLike | bytes, *, tolerance: float = 0.25
                 if not np.all(np.isfinite(line)):
                     raise InputError("svg", "coordinates within the floating-point range after "
                                      "transforms", f"a {tag} of {_role(element) or 'no'} role")
+            count += len(lines)
+            if count > MAX_LINES:
+                raise InputError("svg", f"at most {MAX_LINES:,} lines (paths and subpaths; "
+                                 "patina.inputs.svg.MAX_LINES)", f"more than {MAX_LINES:,}",
+                                 "join or remove paths")
             if lines:
                 result.setdefault(_role(element), []).extend(lines)
             if tag not in _SKIPPED:

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..image import luminance
+from ..inputs.polyline import clip_polyline
 from ..progress import Progress, check_progress, report
 from ..validate import CONVERSION_ERRORS, as_image, check_parameters, check_seed
 from .mesh import control_points, identity_grid, mesh_grid
@@ -84,7 +85,8 @@ def _parameters(params: object, **fields: float | None) -> StainParameters:
 
 def _polylines(lines: object, name: str, shape: tuple[int, int], *, inside: bool
                ) -> list[np.ndarray]:
-    """Validate control lines: a sequence of (n >= 2, 2) finite arrays with length > 0."""
+    """Validate control lines: a sequence of (n >= 2, 2) finite arrays with length > 0;
+    ``inside``: clipped at the image's area (each line must cross it)."""
     if isinstance(lines, np.ndarray) and lines.ndim == 2:
         lines = [lines]
     if isinstance(lines, str) or not isinstance(lines, Sequence | np.ndarray):
@@ -103,11 +105,18 @@ def _polylines(lines: object, name: str, shape: tuple[int, int], *, inside: bool
             raise InputError(label, "finite coordinates", points)
         if not np.any(points[1:] != points[:-1]):  # (a difference could overflow)
             raise InputError(label, "a line of non-zero length", points.tolist())
-        if inside and (points[:, 0].min() < -0.5 or points[:, 0].max() > width - 0.5
-                       or points[:, 1].min() < -0.5 or points[:, 1].max() > height - 0.5):
-            raise InputError(label, f"a line inside the {width} x {height} image",
+        if not inside or (points[:, 0].min() >= -0.5 and points[:, 0].max() <= width - 0.5
+                          and points[:, 1].min() >= -0.5 and points[:, 1].max() <= height - 0.5):
+            out.append(points)  # a terminal line (clipped where drawn), or inside the image
+            continue
+        # Clipped at the image's area, as terminal lines are where they are drawn: the
+        # parts of a source line (an SVG arc, say) that leave the image emit nothing.
+        pieces = [p for p in clip_polyline(points, (-0.5, -0.5, width - 0.5, height - 0.5))
+                  if np.any(p[1:] != p[:-1])]
+        if not pieces:
+            raise InputError(label, f"a line crossing the {width} x {height} image",
                              points.tolist())
-        out.append(points)
+        out += pieces
     return out
 
 
@@ -138,10 +147,10 @@ def water_stains(
     image : (H, W) or (H, W, C) array_like, C in {1, 3, 4}
         The photograph, float in [0, 1] or 8/16-bit integers. Not modified.
     sources : sequence of (N, 2) array_like
-        Source lines, polylines of (x, y) pixel coordinates inside the
-        image (x, y in [-0.5, W - 0.5] x [-0.5, H - 0.5]); particles start at
-        random points along them (§3.1.1). A single (N, 2) ndarray is taken
-        as one line.
+        Source lines, polylines of (x, y) pixel coordinates crossing the
+        image (x, y in [-0.5, W - 0.5] x [-0.5, H - 0.5]; the parts outside it
+        are clipped off); particles start at random points along them
+        (§3.1.1). A single (N, 2) ndarray is taken as one line.
     terminals : sequence of (N, 2) array_like, optional
         Terminal lines: a particle is removed when its footprint touches
         one. They may extend beyond the image.

@@ -30,10 +30,12 @@ def pick_color(image: np.ndarray, at: object, name: str = "color_at") -> np.ndar
     except CONVERSION_ERRORS:
         raise InputError(name, "a point (x, y) in pixels", at) from None
     height, width = image.shape[:2]
-    if not (0 <= x <= width - 1 and 0 <= y <= height - 1):
+    # The image covers [-0.5, W - 0.5] x [-0.5, H - 0.5] (pixel centres at integers): a
+    # point anywhere on a pixel picks around that pixel.
+    if not (-0.5 <= x <= width - 0.5 and -0.5 <= y <= height - 0.5):
         raise InputError(name, f"a point inside the {width} x {height} image", at)
     color, _ = split_alpha(image)
-    ix, iy = round(x), round(y)
+    ix, iy = min(max(round(x), 0), width - 1), min(max(round(y), 0), height - 1)
     patch = color[max(0, iy - _PICK_RADIUS):iy + _PICK_RADIUS + 1,
                   max(0, ix - _PICK_RADIUS):ix + _PICK_RADIUS + 1]
     mean = patch.reshape(-1, patch.shape[2]).mean(axis=0)
