@@ -52,3 +52,22 @@ def test_readme_shows_every_method_command():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     for command in sorted(_commands() - _TOOLS):
         assert f"patina {command} " in readme, command
+
+
+def test_each_package_docstring_lists_its_modules():
+    import importlib
+    import pkgutil
+    import re
+
+    root = Path(patina.__file__).parent
+    missing = {}
+    for init in sorted(root.rglob("__init__.py")):
+        if {"samples", "plugins"} & set(init.relative_to(root).parts):
+            continue
+        package = ".".join(init.parent.relative_to(root.parent).parts)
+        doc = importlib.import_module(package).__doc__ or ""
+        absent = [m.name for m in pkgutil.iter_modules([str(init.parent)])
+                  if not re.search(rf":mod:`[\w.]*\.{re.escape(m.name)}`", doc)]
+        if absent:
+            missing[package] = absent
+    assert missing == {}

@@ -8,6 +8,16 @@ matting and compositing on water (:func:`reflection_matte`) and edit
 propagation from strokes (:func:`segment`, :func:`colorize`, :func:`recolor`,
 :func:`tone`). The ``patina`` command and the GIMP 3 and Krita 5 plug-ins sit on top.
 
+Modules: the methods :mod:`.stains`, :mod:`.weathering`, :mod:`.reflection` and
+:mod:`.propagation`; what they stand on, :mod:`.inputs` (the user's controls),
+:mod:`.image` (files in and out), :mod:`.validate` (input checks),
+:mod:`.errors`, :mod:`.progress`, :mod:`.naming` (how host items are named),
+:mod:`.specs` (every method's parameters, written once) and :mod:`.samples`
+(the bundled photos); above them, :mod:`.cli` with :mod:`.commands` (the
+``patina`` command, also ``python -m patina``: :mod:`.__main__`), :mod:`.hosts`
+(the layer the GIMP and Krita plug-ins use) and :mod:`.bridge` (the process
+a plug-in runs the core in).
+
 Only :mod:`.errors` is imported at once: everything else (numpy, OpenCV, and
 the methods, which pull in torch and numba) loads on first use, so that the
 ``patina`` command starts without them.

@@ -3,7 +3,7 @@
 - :mod:`.jobs`: what a job is (inputs, parameters, outputs), the job registry
   :data:`JOBS` and :func:`register`.
 - :mod:`.methods`: the jobs of the core's methods, one module per method, with
-  their runners; their parameter facts are the core's own constants.
+  their runners; their parameters are made from the methods' specs.
 - :mod:`.roles`: the input roles as registered handlers (selection, the
   ``scribbles`` layer, named paths, point pairs, mask layers, layers by prefix,
   files kept with the image), the :class:`Host` protocol and :func:`collect`.
@@ -22,35 +22,52 @@ core), which this module loads there instead of :mod:`.methods`.
 
 Adding a job
 ------------
-A method's jobs live in one new module ``core/patina/hosts/methods/<method>.py``
-(found automatically; nothing else changes, neither plug-in included). Describe
-the job with :class:`Job` and register its runner with :func:`register`; take
-ranges and defaults from the method's constants; the runner gets
-``(inputs, params, session, progress)`` and returns ``{output name: value}``
-(see :mod:`.run`)::
+A method's jobs live in one module ``core/patina/hosts/methods/<method>.py``,
+named in :data:`patina.hosts.methods.MODULES` (the menus' order; neither
+plug-in changes). Its parameters come from the method's spec
+(:mod:`patina.specs`) through :func:`patina.hosts.methods.job_params`; describe
+the job with :class:`Job`, register its runner with :func:`register`. The
+runner gets ``(inputs, params, session, progress)`` and returns ``{output
+name: value}`` (see :mod:`.run`); it imports the core when it runs::
 
-    from ...weathering.params import DEFAULTS, RANGES
-    from ..jobs import IMAGE, SEED, Input, Job, Output, Param, register
+    >>> from patina.hosts.jobs import IMAGE, JOBS, RUNNERS, SEED, Input, Job, Output, register
+    >>> from patina.hosts.methods import job_params
+    >>> from patina.specs import Parameter, Spec
+    >>> GRAIN = Spec("film_grain", "Film grain", (
+    ...     Parameter("strength", "float", 0.05, 0.0, 0.5, label="Strength",
+    ...               help="Standard deviation of the grain."),))
+    >>> @register(Job("film_grain", "Film Grain", "Adds seeded grain to the layer.",
+    ...               inputs=(IMAGE, Input("region", required=False, help="where")),
+    ...               params=(*job_params(GRAIN), SEED),
+    ...               outputs=(Output("layer", "Patina grain"),)))
+    ... def film_grain(inputs, params, session, progress):
+    ...     import numpy as np
+    ...     image = inputs["image"][:, :, :3]
+    ...     noise = np.random.default_rng(params["seed"]).normal(0.0, params["strength"],
+    ...                                                          image.shape[:2] + (1,))
+    ...     return {"Patina grain": np.clip(image + noise, 0, 1).astype(np.float32)}
+    >>> job = JOBS["film_grain"]
+    >>> [(p.name, p.default, p.low, p.high) for p in job.params]
+    [('strength', 0.05, 0.0, 0.5), ('seed', 0, 0, 2147483647)]
+    >>> import numpy as np
+    >>> out = RUNNERS["film_grain"]({"image": np.full((4, 4, 3), 0.5, np.float32)},
+    ...                             job.defaults(), {}, None)
+    >>> out["Patina grain"].shape
+    (4, 4, 3)
+    >>> del JOBS["film_grain"], RUNNERS["film_grain"]  # (the example's job goes again)
 
-    @register(Job("weathering", "Weathering", "Ages the surface between two points.",
-        inputs=(IMAGE, Input("point_pair", "weathering", help="a path of two points: least "
-                             "then most weathered"),
-                Input("mask_layer", "brush", required=False, help="where to weather")),
-        params=(Param("age", "Age", "float", DEFAULTS.age, *RANGES["age"], help="..."), SEED),
-        outputs=(Output("layer", "Patina weathered", blend="normal"),
-                 Output("file", "weathering", help="the decomposition, for later jobs"))))
-    def weathering(inputs, params, session, progress):
-        from ...weathering import weather  # the core is imported when the job runs
-        least, most = inputs["weathering"]  # (2, 2) array: two points (x, y)
-        result = weather(inputs["image"], least, most, mask=inputs["brush"], age=params["age"],
-                         seed=params["seed"], progress=progress)
-        return {"Patina weathered": result.image, "weathering": {"shading": result.shading}}
-
-A later job reads that file with ``Input("file", "weathering")`` (a dict of
+A later job reads a ``file`` output with ``Input("file", name)`` (a dict of
 arrays); ``Input("layers_by_prefix", "object")`` gives every layer named
-``object...`` as :class:`PlacedLayer` (name, pixels, offset). Add a test that the
-job's parameters equal the method's constants (``tests/test_hosts_jobs.py``).
-A new input role is one :func:`role` handler in :mod:`.roles`.
+``object...`` as :class:`PlacedLayer` (name, pixels, offset). A new input
+role is one :func:`role` handler in :mod:`.roles`.
+
+Adding a method takes: its core package (``core/patina/<method>/``, validating
+its parameters with :func:`patina.validate.check_parameters` and its spec), one
+spec module in :mod:`patina.specs` (named in :data:`patina.specs.SPECS`), one
+job module here (named in :data:`patina.hosts.methods.MODULES`) and one
+command module (``register`` with :func:`patina.specs.add_options`; named in
+:data:`patina.commands.MODULES`, and in ``DEMOS`` if it has a demo);
+``docs/parameters.md`` follows from ``python -m patina.specs``.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@
   stroke) with the RGB colour of each label, labels numbered in the order
   their colour first appears in raster order (:mod:`.scribbles`).
 - :func:`read_mask` gives a float32 H x W mask in [0, 1] (:mod:`.masks`).
+- :mod:`._source`: an input given as a file path or as an array.
 """
 
 from .masks import read_mask

@@ -4,7 +4,10 @@
 - :mod:`.learning`: Algorithm 2 (two-stage mini-batch Adam, stopping rule).
 - :mod:`.estimate`: SLIC superpixels and probability maps (§6.3.1).
 - :mod:`.postprocess`: Eq. 6.15-6.16 with Levin affinities, solved with scipy.
-- :mod:`.graphcut`: the maps fused with the image's edges in a graph cut (added; the default).
+- :mod:`.graphcut`: the maps fused with the image's edges in a graph cut (added; the default),
+  with :mod:`.colour_model` (the labels' colour models, its second data term),
+  :mod:`.connectivity` (each label's regions connected to its strokes) and
+  :mod:`.maxflow` (Boykov and Kolmogorov's minimum cut).
 - :mod:`.instant`: Instant Propagation (Li et al. 2010), a baseline.
 - :mod:`.sparse_control`: the Sparse Control Model (Xu et al. 2013), the other baseline.
 - :mod:`.propagator`: :class:`Propagator`, the interactive fit/update/predict loop.

@@ -7,6 +7,13 @@ and fits the camera; the :class:`ReflectionMatte` it returns composites new
 objects with plausible reflections (:meth:`ReflectionMatte.composite`) and
 is saved and loaded as a folder.
 
+- :mod:`.matting`: Algorithm 1 (§5.1), with :mod:`.transfer` (Reinhard et al.'s
+  colour transfer) and :mod:`.filter` (the angle-weighted bilateral filter,
+  §5.1.4; its numba kernel in :mod:`._kernel`).
+- :mod:`.camera`: the camera above the plane and Schlick's Fresnel term.
+- :mod:`.matte`: :class:`ReflectionMatte`, what matting gives and compositing needs.
+- :mod:`.composite`: objects composited with their reflections (§5.2).
+
 >>> import numpy as np, patina
 >>> matte = patina.ReflectionMatte(np.zeros((4, 4), np.float32), np.zeros((4, 4, 3), np.float32),
 ...                                np.zeros(3, np.float32), 80.0, 30.0, 1.33, None)

@@ -19,6 +19,7 @@ the host layer can read it.
 - :mod:`.stains`: water-flow stains (thesis chapter 3).
 - :mod:`.weathering`: weathering with geometric details (thesis chapter 4).
 - :mod:`.reflection`: reflection matting and compositing (thesis chapter 5).
+- :mod:`.__main__`: ``python -m patina.specs docs/parameters.md``.
 """
 
 from __future__ import annotations

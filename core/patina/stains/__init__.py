@@ -7,8 +7,14 @@ and lay down deposit, after Dorsey et al.'s model as the thesis modifies
 it (§3.2). A control mesh (a cubic Bézier patch, §3.2.2) sets the wall's
 perspective, so that streaks get narrower and fainter where it recedes.
 
-:func:`water_stains` runs it all; :class:`StainParameters` documents the
-six parameters; :class:`.simulate.Simulation` is the step-by-step core.
+:func:`water_stains` runs it all.
+
+- :mod:`.params`: :class:`StainParameters`, the six parameters (from
+  :mod:`patina.specs.stains`), and the model's fixed constants.
+- :mod:`.simulate`: :class:`.simulate.Simulation`, the step-by-step core (§3.2).
+- :mod:`.displacement`: displacement from the luminance variations (Eqs. 3.5-3.7).
+- :mod:`.mesh`: the control mesh, a cubic Bézier patch and its grid (§3.2.2).
+- :mod:`.render`: the stain layer and the composited photograph.
 """
 
 from __future__ import annotations

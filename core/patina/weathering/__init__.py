@@ -10,6 +10,13 @@ where it recedes (Eq. 4.5), so rust and moss bring their roughness with
 them. :func:`weathering_transfer` takes the weathering of another image
 (§4.3); :class:`WeatheringSession` keeps the preprocessing for brush dabs
 and new amounts (§4.4).
+
+- :mod:`.appearance`: degrees, the appearance map and the shading split (§4.1).
+- :mod:`.decompose`: the multi-scale shading decomposition (§4.2.1, Eq. 4.2).
+- :mod:`.synthesis`: Ashikhmin's texture synthesis over a region (§4.2.2).
+- :mod:`.render`: degree evolution and the de/weathered image (Eqs. 4.4-4.5).
+- :mod:`.session`: :class:`WeatheringSession`, preprocessing kept for new amounts.
+- :mod:`.params`: :class:`WeatheringParameters` (from :mod:`patina.specs.weathering`).
 """
 
 from __future__ import annotations
