@@ -40,6 +40,7 @@ import importlib
 import multiprocessing
 import resource
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -48,13 +49,20 @@ from _common import print_table
 
 from patina.image import load
 from patina.inputs import Scribbles, read_scribbles
-from patina.propagation import Propagator, colorize
+from patina.propagation import (
+    EstimationOptions,
+    FusionOptions,
+    LearningOptions,
+    Propagator,
+    colorize,
+)
 from patina.propagation.connectivity import connect_to_strokes
 from patina.propagation.estimate import network_estimator
 from patina.propagation.features import FeatureImage
 from patina.propagation.sparse_control import SparseControlModel
 
 _COLORS = np.array([[1, 0, 0], [0, 0, 1]], np.float32)
+_NO_FUSION = FusionOptions(refine=False)  # DeepProp alone: the thesis's pipeline
 
 
 def _f1(fg: np.ndarray, trimap: np.ndarray) -> tuple[float, float, float]:
@@ -190,7 +198,7 @@ def _profiled_fit_predict(prop: Propagator, strokes: Scribbles, phases: dict,
     _, t_again, c_again = _cpu_timed(prop.estimate)  # from the features cached by the first
     seg, t_pred, c_pred = _cpu_timed(prop.predict)
     rest = t_pred - t_again  # predict estimates again: count it once
-    final = "fusion" if prop.refine else "post-process"
+    final = "fusion" if prop.fusion.refine else "post-process"
     for store, values in ((phases, (t_fit, t_slic, t_est, t_again, rest)),
                           (cpu, (c_fit, c_slic, c_est, c_again, c_pred - c_again))):
         if store is None:
@@ -232,7 +240,7 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
             if default in scores:
                 scores[default].append(_f1(seg.labels == 0, trimap))
                 times[default].append(t_default)
-            prop.refine = False
+            prop.fusion = replace(prop.fusion, refine=False)
             raw, t_raw = _timed(prop.predict)
             again = phases["  estimation again (cached features)"][-1]
             if alone in scores:
@@ -259,14 +267,14 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
             corrected.append(partial.trained == "correction")
         for baseline, method in (("IP (Li et al. 2010)", "ip"), ("SCM (Xu et al. 2013)", "scm")):
             if baseline in scores:
-                base_prop = Propagator(image, method=method, refine=False)
+                base_prop = Propagator(image, method=method, fusion=_NO_FUSION)
                 _, t_fit = _timed(base_prop.fit, strokes)
                 base, t_pred = _timed(base_prop.predict)
                 scores[baseline].append(_f1(base.labels == 0, trimap))
                 times[baseline].append(t_fit + t_pred)
         if plain_scm in scores:  # the reconstruction's ablation: IP's feature space
             if "SCM (Xu et al. 2013)" not in scores:  # else reuse the SCM fit's propagator
-                base_prop = Propagator(image, method="scm", refine=False).fit(strokes)
+                base_prop = Propagator(image, method="scm", fusion=_NO_FUSION).fit(strokes)
             index = np.flatnonzero(labels.ravel() >= 0)
             # The same seed draws the same candidates as the fit above did.
             base_prop.model, t_plain = _timed(
@@ -424,9 +432,11 @@ def ablation(data: Path, limit: int | None, chosen: list[int] | None = None) -> 
         f_alone, f_fused, accuracy, t_alone, t_fused = [], [], [], [], []
         opts = dict(opts)
         network_input = opts.pop("input", None)
+        estimation = EstimationOptions(superpixel_fraction=opts.pop("superpixel_fraction"))
+        learning = LearningOptions(**opts)
         for _, image, labels, trimap in items:
             strokes = Scribbles(labels, _COLORS)
-            prop = Propagator(image, refine=False, **opts)
+            prop = Propagator(image, estimation=estimation, fusion=_NO_FUSION, learning=learning)
             if network_input is not None:
                 prop._features = FeatureImage(_network_input(image, network_input), prop.device)
             _, t_fit = _timed(prop.fit, strokes)
@@ -436,7 +446,7 @@ def ablation(data: Path, limit: int | None, chosen: list[int] | None = None) -> 
             f_alone.append(_f1(seg.labels == 0, trimap)[2])
             accuracy.append(_stroke_accuracy(seg.labels, labels))
             t_alone.append(t_fit + t_prep + t_pred)
-            prop.refine = True
+            prop.fusion = FusionOptions()
             fused, t_fuse = _timed(prop.predict)
             f_fused.append(_f1(fused.labels == 0, trimap)[2])
             t_fused.append(t_fit + t_prep + t_fuse)
@@ -494,7 +504,7 @@ def _fuse_colour(prop: Propagator, z: np.ndarray, iterations: int, weight: float
 
     strokes = prop.scribbles.labels
     on_grid = functools.partial(fuse_labels, strokes=strokes, graph=prop.graph,
-                                smoothness=prop.smoothness)
+                                smoothness=prop.fusion.smoothness)
     fuse = functools.partial(on_grid, segments=prop.segments)
     return fuse_with_colour(prop.image, z, strokes, fuse, iterations=iterations,
                             network_weight=weight, start=on_grid if grid else fuse,
@@ -579,15 +589,15 @@ def _scene(height: int, width: int, stroke_width: int, length_fraction: float,
 
 def _colour_model_cost(prop: Propagator) -> dict:
     """predict()'s (wall, CPU) seconds without the colour models and with them (fresh fusions)."""
-    iterations = prop.colour_iterations
+    iterations = prop.fusion.colour_iterations
     seconds = {}
     for label, count in (("without", 0), ("with", iterations)):
-        prop.colour_iterations = count
+        prop.fusion = replace(prop.fusion, colour_iterations=count)
         prop._fusion = None  # a fresh fusion, not an update's reuse of the last one
         _, wall, cpu = _cpu_timed(prop.predict)
         seconds[f"  predict() {label} the colour models (colour_iterations={count})"] = \
             (wall, cpu)
-    prop.colour_iterations = iterations
+    prop.fusion = replace(prop.fusion, colour_iterations=iterations)
     return seconds
 
 
@@ -674,9 +684,9 @@ def speed() -> None:
     prop = Propagator(image)
     (_, t_default), _, c_default = _cpu_timed(_profiled_fit_predict, prop, strokes, phases,
                                               cpu=cpu)
-    prop.refine = False
+    prop.fusion = _NO_FUSION
     _, t_alone, c_alone = _cpu_timed(prop.predict)
-    prop.refine = True
+    prop.fusion = FusionOptions()
     colour = _colour_model_cost(prop)
     prop.predict()  # the fusion an update starts from is the default one
     # The update, a third of a second, is timed five times from the same state (a copy each

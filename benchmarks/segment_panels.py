@@ -7,7 +7,7 @@ For each image, one PNG of six tiles, each with its F1 (the quality
 benchmark's, 128 band ignored): the strokes on the image (label 0, the
 foreground, in red; label 1 in blue), the ground truth, the network's map of
 label 0 (§6.3.1, before any fusion), DeepProp's default ``segment``,
-DeepProp alone (``refine=False``) and cv2.grabCut initialised from the same
+DeepProp alone (``FusionOptions(refine=False)``) and cv2.grabCut initialised from the same
 strokes as the benchmark's. The selected region is shown at full brightness,
 the rest dimmed. Not part of ``run.py``: it writes pictures, it times nothing.
 """
@@ -27,7 +27,7 @@ from bench_propagation import _COLORS, _f1, _grabcut, _grabcut_items
 
 from patina.image import save
 from patina.inputs import Scribbles
-from patina.propagation import Propagator
+from patina.propagation import FusionOptions, Propagator
 
 _STROKE_RGB = np.array([[1.0, 0.0, 0.0], [0.0, 0.3, 1.0]], np.float32)
 _DIM = 0.35  # brightness of the pixels outside the selection
@@ -51,7 +51,7 @@ def panel(image: np.ndarray, strokes: np.ndarray, trimap: np.ndarray, name: str)
     prop = Propagator(image).fit(Scribbles(strokes, _COLORS))
     network = prop.estimate()[:, :, 0]
     default = prop.predict().labels == 0
-    prop.refine = False
+    prop.fusion = FusionOptions(refine=False)
     alone = prop.predict().labels == 0
     grabcut = _grabcut(image, strokes)
     grey = np.repeat(network[..., None], 3, axis=2)

@@ -9,6 +9,9 @@ import patina
 from patina import InputError, Scribbles, StainParameters
 from patina.validate import check_seed
 
+QUICK = patina.LearningOptions(max_epochs=2)
+NO_FUSION = patina.FusionOptions(refine=False)
+
 # Inputs a method may take positionally after ``image`` (docs/api.md, "Signature").
 _INPUTS = {"scribbles", "sources", "terminals", "exposure", "roi", "least", "most", "exemplar",
            "exemplar_roi", "exemplar_least", "exemplar_most"}
@@ -27,6 +30,33 @@ def test_every_method_has_one_signature_shape(method):
     assert keywords["seed"] == 0
     if method is not patina.Propagator:  # its fit/update/predict take progress
         assert keywords["progress"] is None
+
+
+def test_no_public_signature_passes_options_through():
+    """Every option is a named keyword (docs/api.md, "Options"): no ``**options``, no ``*args``
+    in any public function or class of patina, and every option dataclass checks itself."""
+    import dataclasses
+
+    for name in patina.__all__:
+        value = getattr(patina, name)
+        if not callable(value) or (isinstance(value, type) and issubclass(value, BaseException)):
+            continue
+        for p in inspect.signature(value).parameters.values():
+            assert p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL), (name, p.name)
+        if dataclasses.is_dataclass(value) and name.endswith(("Options", "Parameters")):
+            with pytest.raises(InputError):
+                value(**{dataclasses.fields(value)[0].name: "not a value"})
+
+
+def test_a_pipeline_takes_one_option_dataclass_per_step():
+    prop = patina.Propagator(np.zeros((9, 9, 3), np.float32), fusion=NO_FUSION, learning=QUICK)
+    assert (prop.fusion, prop.learning) == (NO_FUSION, QUICK)
+    assert prop.estimation == patina.EstimationOptions()
+    assert prop.smoothing == patina.SmoothingOptions()
+    with pytest.raises(InputError, match="fusion: expected a FusionOptions or None"):
+        patina.Propagator(np.zeros((9, 9, 3), np.float32), fusion={"refine": False})
+    with pytest.raises(InputError, match="smoothness"):
+        patina.FusionOptions(smoothness=-1.0)
 
 
 @pytest.fixture(scope="module")
@@ -96,9 +126,10 @@ def test_seed_none_draws_a_seed_that_repeats_the_run():
 
 def test_propagator_seed_none_draws_a_seed_that_repeats_the_run(scene):
     image, strokes = scene
-    drawn = patina.segment(image, strokes, seed=None, max_epochs=2, refine=False)
+    drawn = patina.segment(image, strokes, seed=None, learning=QUICK, fusion=NO_FUSION)
     assert drawn.seed != patina.Propagator(image, seed=None).seed
-    again = patina.segment(image, strokes, seed=drawn.seed, max_epochs=2, refine=False)
+    again = patina.segment(image, strokes, seed=drawn.seed, learning=QUICK,
+                           fusion=NO_FUSION)
     np.testing.assert_array_equal(again.probabilities, drawn.probabilities)
     assert patina.Propagator(image).seed == 0
 

@@ -128,12 +128,13 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, monke
 
 def test_exported_members():
     assert patina.__all__ == [
-        "__version__", "Cancelled", "colorize", "deweather", "errors", "image", "InputError",
-        "inputs", "MattingParameters", "parse_polyline", "PatinaError", "progress", "Propagator",
-        "read_mask", "read_paths", "read_scribbles", "recolor", "reflection_matte",
-        "ReflectionMatte", "ReflectionObject", "Scribbles", "segment", "Segmentation",
-        "StainParameters", "StainResult", "tone", "validate", "water_stains", "weather",
-        "weathering_transfer", "WeatheringParameters", "WeatheringResult", "WeatheringSession"]
+        "__version__", "Cancelled", "colorize", "deweather", "errors", "EstimationOptions",
+        "FusionOptions", "image", "InputError", "inputs", "LearningOptions", "MattingParameters",
+        "parse_polyline", "PatinaError", "progress", "Propagator", "read_mask", "read_paths",
+        "read_scribbles", "recolor", "reflection_matte", "ReflectionMatte", "ReflectionObject",
+        "Scribbles", "segment", "Segmentation", "SmoothingOptions", "StainParameters",
+        "StainResult", "tone", "validate", "water_stains", "weather", "weathering_transfer",
+        "WeatheringParameters", "WeatheringResult", "WeatheringSession"]
     for name in patina.__all__:
         assert getattr(patina, name) is not None
     assert set(patina.__all__) <= set(dir(patina))

@@ -86,9 +86,9 @@ def test_region_blends_result_with_source(wall):
 def test_core_errors_become_job_errors(wall):
     outside = stains_request(wall)
     outside.paths["source"] = [[[4.0, 300.0], [40.0, 300.0]]]
-    with pytest.raises(JobError, match=r"^Water Stains: sources\[0\]: expected a line inside"):
+    with pytest.raises(JobError, match=r"^Water Stains: sources\[0\]: expected a line crossing"):
         run_job(outside)
-    with pytest.raises(JobError, match=r"^Water Stains: sources\[0\]: expected a line inside"):
+    with pytest.raises(JobError, match=r"^Water Stains: sources\[0\]: expected a line crossing"):
         run_remote(outside, sys.executable, VERSION)
     with pytest.raises(JobError, match=r"installed from Patina 0\.0\.1"):
         run_remote(stains_request(wall), sys.executable, "0.0.1")

@@ -78,14 +78,14 @@ def test_stains_parameters_are_the_core_constants():
 
 
 def test_propagation_parameters_are_the_core_constants():
-    from patina.propagation.applications import EXPOSURE_RANGE, VALUE_METHODS
     from patina.propagation.propagator import METHODS
+    from patina.specs.propagation import VALUES
 
     assert [v for v, _ in JOBS["segment"].param("method").choices] == list(METHODS)
     for name in ("colorize", "recolor", "tone"):
-        assert [v for v, _ in JOBS[name].param("method").choices] == list(VALUE_METHODS)
+        assert [v for v, _ in JOBS[name].param("method").choices] == list(VALUES["method"].values())
     exposure = JOBS["tone"].param("exposure")
-    assert (exposure.low, exposure.high) == EXPOSURE_RANGE
+    assert (exposure.low, exposure.high) == (VALUES["exposure"].low, VALUES["exposure"].high)
     # the core takes the ends of the range and refuses beyond them
     image = np.random.default_rng(0).random((12, 12, 3)).astype(np.float32)
     labels = np.full((12, 12), -1, np.int32)

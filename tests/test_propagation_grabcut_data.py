@@ -45,11 +45,11 @@ def _f1(found, trimap):
 def test_deepprop_alone_fits_its_strokes_and_fusion_keeps_them(name):
     image, labels, trimap = _case(name)
     strokes = Scribbles(labels, _COLORS)
-    prop = patina.Propagator(image, refine=False).fit(strokes)
+    prop = patina.Propagator(image, fusion=patina.FusionOptions(refine=False)).fit(strokes)
     on = labels >= 0
     alone = prop.predict()
     assert np.mean(alone.labels[on] == labels[on]) >= 0.95
-    prop.refine = True
+    prop.fusion = patina.FusionOptions()
     fused = prop.predict()
     assert np.mean(fused.labels[on] == labels[on]) >= 0.99
     valid = trimap != 128

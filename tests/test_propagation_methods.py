@@ -1,5 +1,7 @@
 """DeepProp end to end: synthetic scenes with known answers, updates, applications, bad input."""
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -10,6 +12,9 @@ from patina import InputError, Scribbles
 from patina.errors import Cancelled
 from patina.image import rgb_to_lab
 from patina.propagation.estimate import superpixel_centres
+
+NO_FUSION = patina.FusionOptions(refine=False)  # the thesis's pipeline alone
+WHOLE = patina.LearningOptions(update="whole")  # updates retrain the whole network
 
 
 def _f1(pred, truth):
@@ -35,10 +40,12 @@ def texture_scene():
 
 def test_texture_separates_regions_of_one_colour(texture_scene):
     image, strokes, truth = texture_scene
-    seg = patina.segment(image, strokes, refine=False)
+    seg = patina.segment(image, strokes, fusion=patina.FusionOptions(refine=False))
     assert _f1(seg.labels == 0, truth) >= 0.9
     # Colour-only propagation (IP without the spatial term) cannot tell the stripes apart.
-    colour_only = patina.segment(image, strokes, method="ip", sigma_s=0.0, refine=False)
+    colour_only = patina.segment(image, strokes, method="ip",
+                                 estimation=patina.EstimationOptions(sigma_s=0.0),
+                                 fusion=NO_FUSION)
     assert _f1(colour_only.labels == 0, truth) < 0.8
 
 
@@ -58,7 +65,7 @@ def two_squares():
 
 def test_spatial_features_separate_objects_of_one_colour(two_squares):
     image, strokes = two_squares
-    seg = patina.segment(image, strokes, refine=False)
+    seg = patina.segment(image, strokes, fusion=patina.FusionOptions(refine=False))
     assert np.mean(seg.labels[18:30, 6:18] == 0) >= 0.9
     assert np.mean(seg.labels[18:30, 46:58] == 1) >= 0.9
     assert np.mean(seg.labels[34:48] == 2) >= 0.9
@@ -92,11 +99,11 @@ def test_update_adds_and_removes_labels_like_a_fresh_fit(two_squares):
     two = np.where(three == 1, -1, three)  # the right square's stroke not drawn yet
     colors = strokes.colors
     two = np.where(two == 2, 1, two)
-    prop = patina.Propagator(image, refine=False).fit(Scribbles(two, colors[[0, 2]]))
+    prop = patina.Propagator(image, fusion=NO_FUSION).fit(Scribbles(two, colors[[0, 2]]))
     assert prop.predict().n_labels == 2
     prop.update(strokes)
     updated = prop.predict()
-    fresh = patina.Propagator(image, refine=False).fit(strokes).predict()
+    fresh = patina.Propagator(image, fusion=NO_FUSION).fit(strokes).predict()
     assert prop.net.n_labels == 3 and len(prop.epochs) == 1  # warm start: one stage
     assert np.mean(updated.labels == fresh.labels) >= 0.95
     np.testing.assert_allclose(updated.colors, fresh.colors)
@@ -115,7 +122,7 @@ def test_update_trains_the_head_on_cached_features_and_learns_the_new_stroke(two
     colors = strokes.colors[[0, 2]]
     first = np.where(strokes.labels == 2, 1, np.where(strokes.labels == 1, -1, strokes.labels))
     first = first.astype(np.int32)
-    prop = patina.Propagator(image, refine=False).fit(Scribbles(first, colors))
+    prop = patina.Propagator(image, fusion=NO_FUSION).fit(Scribbles(first, colors))
     before = prop.predict()
     assert np.mean(before.labels[18:30, 46:58] == 0) >= 0.5
     extractor = [p.detach().clone() for p in prop.net.vfe.parameters()]
@@ -135,7 +142,7 @@ def test_update_trains_the_head_on_cached_features_and_learns_the_new_stroke(two
     on = more >= 0
     assert np.mean(after.labels[on] == more[on]) >= 0.95
     # The thesis's whole-network update is still there.
-    whole = patina.Propagator(image, refine=False, update="whole").fit(Scribbles(first, colors))
+    whole = patina.Propagator(image, fusion=NO_FUSION, learning=WHOLE).fit(Scribbles(first, colors))
     whole.update(Scribbles(more, colors))
     assert np.mean(whole.predict().labels[18:30, 46:58] == 1) >= 0.9
 
@@ -154,7 +161,7 @@ def _corrected_squares(two_squares):
 def test_a_contradicted_update_trains_the_head_to_the_fresh_fits_answer(
         two_squares, refine):
     image, first, more = _corrected_squares(two_squares)
-    prop = patina.Propagator(image, refine=refine).fit(first)
+    prop = patina.Propagator(image, fusion=patina.FusionOptions(refine=refine)).fit(first)
     prop.predict()  # (the fusion's connectivity step gives the square to the background)
     assert np.mean(prop.estimate()[18:30, 46:58].argmax(axis=2) == 0) >= 0.5  # the network
     extractor = [p.detach().clone() for p in prop.net.vfe.parameters()]
@@ -163,7 +170,7 @@ def test_a_contradicted_update_trains_the_head_to_the_fresh_fits_answer(
     assert prop.trained == "correction" and len(prop.epochs) == 1
     for old, new in zip(extractor, prop.net.vfe.parameters(), strict=True):
         assert torch.equal(old, new)  # from the learned parameters: the head alone trains
-    fresh = patina.Propagator(image, refine=refine).fit(more).predict()
+    fresh = patina.Propagator(image, fusion=patina.FusionOptions(refine=refine)).fit(more).predict()
     assert np.mean(updated.labels == fresh.labels) >= 0.95
     assert np.mean(updated.labels[18:30, 46:58] == 1) >= 0.9
     assert np.mean(updated.labels[18:30, 6:18] == 0) >= 0.9
@@ -171,10 +178,10 @@ def test_a_contradicted_update_trains_the_head_to_the_fresh_fits_answer(
 
 def test_a_contradicted_whole_network_update_is_a_fresh_fit(two_squares):
     image, first, more = _corrected_squares(two_squares)
-    prop = patina.Propagator(image, refine=False, update="whole").fit(first)
+    prop = patina.Propagator(image, fusion=NO_FUSION, learning=WHOLE).fit(first)
     prop.update(more)
     updated = prop.predict()
-    fresh = patina.Propagator(image, refine=False).fit(more).predict()
+    fresh = patina.Propagator(image, fusion=NO_FUSION).fit(more).predict()
     assert prop.trained == "fit" and len(prop.epochs) == 2  # both stages: started over
     np.testing.assert_array_equal(updated.probabilities, fresh.probabilities)
 
@@ -182,7 +189,7 @@ def test_a_contradicted_whole_network_update_is_a_fresh_fit(two_squares):
 def test_large_images_are_fused_and_segmented_on_a_reduced_grid(two_squares):
     image, strokes = two_squares
     full = patina.Propagator(image).fit(strokes)
-    reduced = patina.Propagator(image, fusion_pixels=1200).fit(strokes)
+    reduced = patina.Propagator(image, fusion=patina.FusionOptions(fusion_pixels=1200)).fit(strokes)
     assert reduced.fusion_scale < 0.7
     assert reduced.segments.shape == image.shape[:2]
     result = reduced.predict()
@@ -233,18 +240,19 @@ def test_bad_inputs_raise_input_error(two_squares):
     with pytest.raises(InputError, match="method"):
         patina.segment(image, strokes, method="magic")
     with pytest.raises(InputError, match=r"^batch_size: expected an integer in \[1, inf\], got 0$"):
-        patina.segment(image, strokes, batch_size=0)
-    with pytest.raises(InputError, match=r"^no_such_option: expected an option of LearningOptions "
-                                         r"or Propagator, got 1$"):
+        patina.segment(image, strokes, learning=patina.LearningOptions(batch_size=0))
+    with pytest.raises(TypeError, match="no_such_option"):  # every option is a named keyword
         patina.segment(image, strokes, no_such_option=1)
+    with pytest.raises(InputError, match="learning: expected a LearningOptions or None"):
+        patina.segment(image, strokes, learning={"max_steps": 10})
     with pytest.raises(InputError, match="exposure"):
         patina.tone(image, strokes, [1.0])
     with pytest.raises(InputError, match=r"^colour_iterations: expected an integer"):
-        patina.segment(image, strokes, colour_iterations=1.5)
+        patina.segment(image, strokes, fusion=patina.FusionOptions(colour_iterations=1.5))
     with pytest.raises(InputError, match=r"^grabcut_iterations: expected"):
-        patina.segment(image, strokes, grabcut_iterations=-1)
+        patina.segment(image, strokes, fusion=patina.FusionOptions(grabcut_iterations=-1))
     with pytest.raises(InputError, match=r"^network_weight: expected"):
-        patina.segment(image, strokes, network_weight=0.0)
+        patina.segment(image, strokes, fusion=patina.FusionOptions(network_weight=0.0))
 
 
 def test_rgba_stroke_layer_is_accepted(two_squares):
@@ -253,7 +261,7 @@ def test_rgba_stroke_layer_is_accepted(two_squares):
     on = strokes.labels >= 0
     layer[on, :3] = strokes.colors[strokes.labels[on]]
     layer[on, 3] = 1.0
-    seg = patina.segment(image, layer, refine=False)
+    seg = patina.segment(image, layer, fusion=NO_FUSION)
     assert seg.n_labels == 3
     # Labels are numbered by first appearance in the layer: the background comes first.
     np.testing.assert_allclose(seg.colors, strokes.colors[[2, 0, 1]], atol=1 / 255)
@@ -322,8 +330,9 @@ def test_tone_applies_exposure_per_region(two_squares):
 
 def test_full_resolution_estimation_agrees_with_superpixels(two_squares):
     image, strokes = two_squares
-    full = patina.Propagator(image, superpixel_fraction=None, refine=False).fit(strokes)
-    per_superpixel = patina.Propagator(image, refine=False).fit(strokes)
+    full = patina.Propagator(image, estimation=patina.EstimationOptions(superpixel_fraction=None),
+                             fusion=NO_FUSION).fit(strokes)
+    per_superpixel = patina.Propagator(image, fusion=NO_FUSION).fit(strokes)
     z_full, z_super = full.estimate(), per_superpixel.estimate()
     assert z_full.shape == z_super.shape == (48, 64, 3)
     # Same seed, same network: superpixel maps are the full maps sampled at the centres.
@@ -336,7 +345,7 @@ def test_full_resolution_estimation_agrees_with_superpixels(two_squares):
 
 def test_update_through_a_single_label_and_back(two_squares):
     image, strokes = two_squares
-    prop = patina.Propagator(image, refine=False).fit(strokes)
+    prop = patina.Propagator(image, fusion=NO_FUSION).fit(strokes)
     only_background = np.where(strokes.labels == 2, 0, -1).astype(np.int32)
     prop.update(Scribbles(only_background, strokes.colors[2:]))
     assert np.all(prop.predict().labels == 0)
@@ -362,7 +371,7 @@ def test_predict_again_keeps_the_fusion_until_the_network_or_options_change(two_
     again = prop.predict()
     assert calls == []
     np.testing.assert_array_equal(again.probabilities, first.probabilities)
-    prop.smoothness = 20.0
+    prop.fusion = dataclasses.replace(prop.fusion, smoothness=20.0)
     prop.predict()
     assert calls == [1]
     more = strokes.labels.copy()

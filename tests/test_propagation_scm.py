@@ -8,6 +8,8 @@ from patina import InputError, Scribbles
 from patina.propagation.instant import InstantPropagation
 from patina.propagation.sparse_control import SparseControlModel, discrimination_scales
 
+NO_FUSION = patina.FusionOptions(refine=False)  # the thesis's pipeline alone
+
 
 def _two_regions(seed=0):
     """Noisy left/right halves of different colours, a vertical stroke in each."""
@@ -100,7 +102,7 @@ def test_discrimination_gradient_bounds_and_nothing_to_learn():
 
 def test_two_regions_are_recovered_and_strokes_keep_their_label():
     image, labels, truth = _two_regions()
-    seg = patina.segment(image, Scribbles.from_labels(labels), method="scm", refine=False)
+    seg = patina.segment(image, Scribbles.from_labels(labels), method="scm", fusion=NO_FUSION)
     assert np.mean((seg.labels == 0) == truth) >= 0.99
     on = labels >= 0
     assert np.mean(seg.labels[on] == labels[on]) == 1.0
@@ -148,8 +150,8 @@ def test_controls_are_sparse_nonnegative_and_minimise_the_energy():
 def test_sparser_than_instant_propagation_and_as_accurate():
     image, labels, _ = _two_regions()
     strokes = Scribbles.from_labels(labels)
-    scm = patina.Propagator(image, method="scm", refine=False).fit(strokes)
-    ip = patina.Propagator(image, method="ip", refine=False).fit(strokes)
+    scm = patina.Propagator(image, method="scm", fusion=NO_FUSION).fit(strokes)
+    ip = patina.Propagator(image, method="ip", fusion=NO_FUSION).fit(strokes)
     assert isinstance(ip.model, InstantPropagation)
     assert np.count_nonzero(scm.model.weights) < np.count_nonzero(ip.model.weights)
     agree = np.mean(scm.predict().labels == ip.predict().labels)
@@ -165,7 +167,7 @@ def test_colorize_and_update_run_with_scm():
     # Red strokes on the left half: red dominates there, blue on the right.
     assert np.mean(out[:, :25, 0] > out[:, :25, 2]) >= 0.95
     assert np.mean(out[:, 35:, 2] > out[:, 35:, 0]) >= 0.95
-    prop = patina.Propagator(image, method="scm", refine=False).fit(strokes)
+    prop = patina.Propagator(image, method="scm", fusion=NO_FUSION).fit(strokes)
     fewer = labels.copy()
     fewer[20:35] = -1
     prop.update(Scribbles.from_labels(fewer))
@@ -188,7 +190,7 @@ def test_bad_inputs_raise_input_error():
     image, labels, _ = _two_regions()
     strokes = Scribbles.from_labels(labels)
     with pytest.raises(InputError, match=r"^sigma_c: expected a number in \(0, inf\], got 0$"):
-        patina.segment(image, strokes, method="scm", sigma_c=0)
+        patina.segment(image, strokes, method="scm", estimation=patina.EstimationOptions(sigma_c=0))
     with pytest.raises(InputError, match=r"^method: expected one of 'deepprop', 'ip', 'scm'"):
         patina.segment(image, strokes, method="SCM")
 

@@ -347,7 +347,7 @@ def test_bad_input(plate, roi):
         WeatheringParameters(detail_scales=(4,))
     with pytest.raises(patina.InputError, match=r"threshold: expected a number in \(0, 1\]"):
         patina.weather(plate, roi, LEAST, MOST, threshold=0.0)
-    with pytest.raises(patina.InputError, match="thresold: expected a field of Weathering"):
+    with pytest.raises(TypeError, match="thresold"):  # every option is a named keyword
         patina.weather(plate, roi, LEAST, MOST, thresold=0.4)
     with pytest.raises(patina.InputError, match="threshold: expected a threshold that leaves"):
         patina.deweather(plate, roi, LEAST, MOST, threshold=1e-300)

@@ -45,6 +45,8 @@ _LAZY: dict[str, str] = {
     "recolor": ".propagation",
     "tone": ".propagation",
     "Propagator": ".propagation",
+    "EstimationOptions": ".propagation", "SmoothingOptions": ".propagation",
+    "FusionOptions": ".propagation", "LearningOptions": ".propagation",
     "Segmentation": ".propagation",
     "reflection_matte": ".reflection",
     "ReflectionMatte": ".reflection",

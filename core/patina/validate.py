@@ -7,9 +7,11 @@ array helpers return a new float32 array.
 
 from __future__ import annotations
 
+import dataclasses
 import numbers
 import os
 from collections.abc import Iterable
+from typing import TypeVar
 
 import numpy as np
 
@@ -18,6 +20,7 @@ from .errors import InputError
 #: What converting a caller's value to a number or an array may raise (``float("x")``,
 #: ragged lists, ``float(10**400)``): catch these and raise :class:`InputError` instead.
 CONVERSION_ERRORS = (TypeError, ValueError, OverflowError)
+_Options = TypeVar("_Options")
 _DEFAULT_MAX_PIXELS = 200_000_000
 
 
@@ -44,8 +47,10 @@ __all__ = [
     "as_mask",
     "available_memory",
     "check_choice",
+    "check_fields",
     "check_flag",
     "check_number",
+    "check_options",
     "check_parameters",
     "check_pixels",
     "check_seed",
@@ -303,7 +308,7 @@ def check_parameters(spec, values: dict[str, object]) -> dict[str, object]:
         except KeyError:
             raise InputError(name, "one of the parameters " + ", ".join(spec.names()), value,
                              "unknown keyword") from None
-        if value is None and p.default is None:
+        if value is None and p.auto:
             checked[name] = None
         elif p.kind in ("float", "int"):
             number = check_number(value, name, p.low, p.high, integer=p.kind == "int",
@@ -318,6 +323,36 @@ def check_parameters(spec, values: dict[str, object]) -> dict[str, object]:
         else:
             checked[name] = parse_color(value, name)
     return checked
+
+
+def check_fields(options: object, spec, names: Iterable[str] | None = None) -> None:
+    """Check the fields ``names`` (default: all) of a frozen option dataclass against ``spec``.
+
+    The ``__post_init__`` of every option dataclass: :func:`check_parameters`
+    on its fields, the checked values (numbers as ``float`` or ``int``) written
+    back.
+    """
+    names = [f.name for f in dataclasses.fields(options)] if names is None else list(names)
+    for name, value in check_parameters(spec, {n: getattr(options, n) for n in names}).items():
+        object.__setattr__(options, name, value)
+
+
+def check_options(cls: type[_Options], options: object, name: str = "params",
+                  fields: dict[str, object] | None = None) -> _Options:
+    """The one way a method takes an option dataclass: ``options`` (an instance of
+    ``cls``, or None for its defaults, the spec's) with ``fields`` replaced.
+
+    ``fields`` maps field names to the method's keywords, None keeping the
+    field of ``options``; the dataclass checks the result (its ``__post_init__``,
+    :func:`check_fields`), so a bad value raises the :class:`InputError` that
+    names the field either way.
+    """
+    if options is None:
+        options = cls()
+    elif not isinstance(options, cls):
+        raise InputError(name, f"a {cls.__name__} or None", options)
+    given = {k: v for k, v in (fields or {}).items() if v is not None}
+    return dataclasses.replace(options, **given) if given else options
 
 
 def check_flag(value: object, name: str) -> bool:

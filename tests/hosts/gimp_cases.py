@@ -412,7 +412,7 @@ def stains_cases(precisions):
     image, layer, paths, drawn = stains_image("U8_NON_LINEAR")
     add_path(image, "source 2", [(0, 100), (30, 100)])  # below the layer
     yield failure_case("water-stains with a source off the layer", "patina-water-stains",
-                       image, layer, "expected a line inside")
+                       image, layer, "expected a line crossing")
 
 
 def scribbled_image(precision="U8_NON_LINEAR", offset=(4, 2), alpha=False, gray=False):

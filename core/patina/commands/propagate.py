@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import InputError
+from ..specs import Spec, add_options
+from ..specs.propagation import SPEC, VALUES
 from ._common import Outputs, progress_bar
 
 if TYPE_CHECKING:
@@ -59,11 +61,14 @@ def _start(args: argparse.Namespace) -> tuple[Outputs, np.ndarray]:
 
 
 def _options(args: argparse.Namespace) -> dict:
+    """The method's keywords from the options: its step options where one was given."""
+    from ..propagation import EstimationOptions, FusionOptions
+
     options = {"method": args.method, "seed": args.seed}
-    if getattr(args, "full_resolution", False):
-        options["superpixel_fraction"] = None
-    if getattr(args, "no_refine", False):
-        options["refine"] = False
+    if args.full_resolution:
+        options["estimation"] = EstimationOptions(superpixel_fraction=None)
+    if not getattr(args, "refine", True):  # --no-refine (segment only)
+        options["fusion"] = FusionOptions(refine=False)
     return options
 
 
@@ -123,15 +128,14 @@ def run_tone(args: argparse.Namespace) -> int:
     return 0
 
 
-def _common(parser: argparse.ArgumentParser, methods: tuple[str, ...]) -> None:
+def _common(parser: argparse.ArgumentParser, spec: Spec) -> None:
     parser.add_argument("image", help="input image")
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--scribbles", help="RGBA stroke layer (colour strokes on transparency)")
     group.add_argument("--marked", help="the image with colour strokes painted over it "
                        "(Levin et al. style)")
     parser.add_argument("--out", required=True, help="output image")
-    parser.add_argument("--method", choices=methods, default="deepprop",
-                        help="propagation method (default: deepprop)")
+    add_options(parser, spec, ("method",))
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     parser.add_argument("--full-resolution", action="store_true",
                         help="evaluate the network at every pixel instead of per superpixel")
@@ -142,21 +146,20 @@ def register(sub) -> None:
     parser = sub.add_parser("segment", help="region masks from colour strokes (DeepProp)",
                             description="Segment an image from colour strokes: LABELS.png "
                             "paints each pixel with its label's stroke colour.")
-    _common(parser, ("deepprop", "ip", "scm"))
+    _common(parser, SPEC)
     parser.add_argument("--masks-dir", help="write an 8-bit soft mask per label here")
-    parser.add_argument("--no-refine", action="store_true",
-                        help="skip the graph-cut fusion (the thesis's pipeline only)")
+    add_options(parser, SPEC, ("refine",))
     parser.set_defaults(func=run_segment)
 
     parser = sub.add_parser("colorize", help="colorize a grey image from colour strokes",
                             description="Colorize a grey image from colour strokes.")
-    _common(parser, ("deepprop", "ip", "scm", "levin"))
+    _common(parser, VALUES)
     parser.set_defaults(func=run_colorize)
 
     parser = sub.add_parser("recolor", help="recolour regions of a colour image from strokes",
                             description="Recolour a colour image from colour strokes, "
                             "keeping its lightness.")
-    _common(parser, ("deepprop", "ip", "scm", "levin"))
+    _common(parser, VALUES)
     parser.add_argument("--keep", type=_int_list, default=[],
                         help="labels (0-based, in order of first appearance) whose regions "
                         "keep their colour, e.g. 0,2")
@@ -165,9 +168,11 @@ def register(sub) -> None:
     parser = sub.add_parser("tone", help="per-region exposure from strokes",
                             description="Adjust exposure per region: one EV value per stroke "
                             "colour, propagated from the strokes.")
-    _common(parser, ("deepprop", "ip", "scm", "levin"))
+    _common(parser, VALUES)
+    exposure = VALUES["exposure"]
     parser.add_argument("--exposure", type=_ev_list, required=True,
-                        help="EV per stroke label, comma-separated, e.g. 1,-0.5")
+                        help=f"{exposure.help[0].lower()}{exposure.help[1:].rstrip('.')}, each "
+                        f"in {exposure.range_text()}, comma-separated, e.g. 1,-0.5")
     parser.set_defaults(func=run_tone)
 
 

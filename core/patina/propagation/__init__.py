@@ -11,12 +11,15 @@
 - :mod:`.instant`: Instant Propagation (Li et al. 2010), a baseline.
 - :mod:`.sparse_control`: the Sparse Control Model (Xu et al. 2013), the other baseline.
 - :mod:`.propagator`: :class:`Propagator`, the interactive fit/update/predict loop.
+- :mod:`.options`: its options, one frozen dataclass per step (:class:`EstimationOptions`,
+  :class:`SmoothingOptions`, :class:`FusionOptions`; Algorithm 2's :class:`LearningOptions`).
 - :mod:`.applications`: :func:`segment`, :func:`colorize`, :func:`recolor`, :func:`tone`.
 """
 
 from .applications import colorize, propagate_values, recolor, segment, tone
 from .learning import LearningOptions
+from .options import EstimationOptions, FusionOptions, SmoothingOptions
 from .propagator import Propagator, Segmentation
 
-__all__ = ["LearningOptions", "Propagator", "Segmentation", "colorize", "propagate_values",
-           "recolor", "segment", "tone"]
+__all__ = ["EstimationOptions", "FusionOptions", "LearningOptions", "Propagator", "Segmentation",
+           "SmoothingOptions", "colorize", "propagate_values", "recolor", "segment", "tone"]

@@ -16,18 +16,22 @@ import numpy as np
 from ..errors import InputError
 from ..image import lab_to_rgb, linear_to_srgb, luminance, rgb_to_lab, srgb_to_linear
 from ..progress import Progress, check_progress, report, subrange
-from ..validate import as_image, check_choice, check_number, join_alpha, split_alpha
-from .propagator import METHODS, Propagator, Segmentation, as_scribbles
+from ..specs.propagation import VALUES
+from ..validate import as_image, check_number, check_parameters, join_alpha, split_alpha
+from .learning import LearningOptions
+from .options import EstimationOptions, FusionOptions, SmoothingOptions
+from .propagator import Propagator, Segmentation, as_scribbles
 
 __all__ = ["colorize", "propagate_values", "recolor", "segment", "tone"]
 
-VALUE_METHODS = (*METHODS, "levin")
-#: The inclusive range of :func:`tone`'s exposures, in stops.
-EXPOSURE_RANGE = (-10.0, 10.0)
+_METHOD = VALUES["method"].default
 
 
-def segment(image: object, scribbles: object, *, method: str = "deepprop", seed: int | None = 0,
-            progress: Progress = None, **options) -> Segmentation:
+def segment(image: object, scribbles: object, *, method: str = _METHOD, seed: int | None = 0,
+            progress: Progress = None, device: str = "auto",
+            estimation: EstimationOptions | None = None,
+            smoothing: SmoothingOptions | None = None, fusion: FusionOptions | None = None,
+            learning: LearningOptions | None = None) -> Segmentation:
     """Soft region masks from colour strokes (DeepProp, §6.3, fused with the image's edges).
 
     The network's probability maps, with the labels' colour models fitted to
@@ -36,8 +40,9 @@ def segment(image: object, scribbles: object, *, method: str = "deepprop", seed:
     (:mod:`patina.propagation.graphcut`), alternated with the colour fits;
     each label keeps only the regions connected to its own strokes
     (:mod:`patina.propagation.connectivity`: stroke each object you want), and
-    the labels become soft masks through a guided filter. ``refine=False`` gives
-    the thesis's pipeline alone: the maps post-processed with Eq. 6.15.
+    the labels become soft masks through a guided filter.
+    ``fusion=FusionOptions(refine=False)`` gives the thesis's pipeline alone:
+    the maps post-processed with Eq. 6.15.
 
     Parameters
     ----------
@@ -48,18 +53,17 @@ def segment(image: object, scribbles: object, *, method: str = "deepprop", seed:
         Strokes; each stroke colour is a label.
     method : {"deepprop", "ip", "scm"}
         The DNN, or a baseline: Instant Propagation (Li et al. 2010) or the
-        Sparse Control Model (Xu et al. 2013); the baselines take ``sigma_c``
-        and ``sigma_s``, their feature weights.
+        Sparse Control Model (Xu et al. 2013); the baselines take
+        ``EstimationOptions.sigma_c`` and ``sigma_s``, their feature weights.
     seed : int or None, default 0
         Same inputs and seed give the same result; None draws a fresh seed,
         recorded in the result's ``seed``.
     progress : callable, optional
         ``progress(fraction, message)``; may raise :class:`patina.Cancelled`.
-    **options
-        Passed to :class:`Propagator` (``refine``, ``smoothness``,
-        ``colour_iterations``, ``grabcut_iterations``, ``network_weight``,
-        ``superpixel_fraction``, ``lam``, ``postprocess``, ``device``,
-        Algorithm 2's fields, ...).
+    device, estimation, smoothing, fusion, learning
+        The options of :class:`Propagator`, one frozen dataclass per step
+        (:class:`EstimationOptions`, :class:`SmoothingOptions`,
+        :class:`FusionOptions`, :class:`LearningOptions`); None: its defaults.
 
     Returns
     -------
@@ -76,19 +80,24 @@ def segment(image: object, scribbles: object, *, method: str = "deepprop", seed:
     >>> import numpy as np, patina
     >>> image = np.zeros((20, 20, 3), np.float32); image[:, 10:] = 1
     >>> labels = np.full((20, 20), -1, np.int32); labels[5:15, 3] = 0; labels[5:15, 16] = 1
-    >>> seg = patina.segment(image, patina.Scribbles.from_labels(labels), max_epochs=2)
+    >>> seg = patina.segment(image, patina.Scribbles.from_labels(labels),
+    ...                      learning=patina.propagation.LearningOptions(max_epochs=2))
     >>> seg.labels[10, 0], seg.labels[10, 19]
     (np.int32(0), np.int32(1))
     """
     check_progress(progress)
-    propagator = Propagator(image, method=method, seed=seed, **options)
+    propagator = Propagator(image, method=method, seed=seed, device=device,
+                            estimation=estimation, smoothing=smoothing, fusion=fusion,
+                            learning=learning)
     propagator.fit(scribbles, subrange(progress, 0.0, 0.6))
     return propagator.predict(subrange(progress, 0.6, 1.0))
 
 
 def propagate_values(image: np.ndarray, scribbles: object, table: np.ndarray, *,
-                     method: str = "deepprop", seed: int | None = 0, progress: Progress = None,
-                     **options) -> np.ndarray:
+                     method: str = _METHOD, seed: int | None = 0, progress: Progress = None,
+                     device: str = "auto", estimation: EstimationOptions | None = None,
+                     smoothing: SmoothingOptions | None = None,
+                     learning: LearningOptions | None = None) -> np.ndarray:
     """Edit values per pixel from a value per label, post-processed (Eq. 6.15).
 
     Parameters
@@ -101,15 +110,19 @@ def propagate_values(image: np.ndarray, scribbles: object, table: np.ndarray, *,
         ``"levin"`` is Levin et al.'s (2004) interpolation: Eq. 6.15 with its
         data term on the stroke pixels only, values fixed there
         (:meth:`Smoother.interpolate`).
+    seed, progress, device, estimation, smoothing, learning
+        As in :func:`segment` (values are post-processed, never fused).
 
     Returns
     -------
     (H, W, C) ndarray of float32
-        sum_k z_k table_k, post-processed unless ``postprocess=False``.
+        sum_k z_k table_k, post-processed unless ``SmoothingOptions.postprocess``
+        is off.
     """
-    method = check_choice(method, "method", VALUE_METHODS)
+    method = check_parameters(VALUES, {"method": method})["method"]
     propagator = Propagator(image, method="ip" if method == "levin" else method, seed=seed,
-                            **options)
+                            device=device, estimation=estimation, smoothing=smoothing,
+                            learning=learning)
     strokes = as_scribbles(scribbles, propagator.shape)
     table = np.asarray(table, dtype=np.float64)
     if method == "levin":
@@ -123,7 +136,7 @@ def propagate_values(image: np.ndarray, scribbles: object, table: np.ndarray, *,
     propagator.fit(strokes, subrange(progress, 0.0, 0.6))
     z = propagator.estimate(subrange(progress, 0.6, 0.7))
     values = (z.reshape(-1, z.shape[2]) @ table).reshape(*z.shape[:2], -1)
-    if propagator.postprocess:
+    if propagator.smoothing.postprocess:
         values = propagator.smoother.solve(values, progress=subrange(progress, 0.7, 1.0))
     report(progress, 1.0, "done")
     return values.astype(np.float32)
@@ -136,8 +149,11 @@ def _lab_to_rgb(lab: np.ndarray) -> np.ndarray:
         return lab_to_rgb(lab)
 
 
-def colorize(image: object, scribbles: object, *, method: str = "deepprop",
-             seed: int | None = 0, progress: Progress = None, **options) -> np.ndarray:
+def colorize(image: object, scribbles: object, *, method: str = _METHOD,
+             seed: int | None = 0, progress: Progress = None, device: str = "auto",
+             estimation: EstimationOptions | None = None,
+             smoothing: SmoothingOptions | None = None,
+             learning: LearningOptions | None = None) -> np.ndarray:
     """Colorize a grey image from colour strokes (§6.4.2).
 
     Each pixel's a*b* is the probability-weighted a*b* of the stroke colours
@@ -155,6 +171,8 @@ def colorize(image: object, scribbles: object, *, method: str = "deepprop",
         ``"levin"`` is Levin et al. 2004 (no learning).
     seed : int or None, default 0
         Same inputs and seed give the same result; None draws a fresh seed.
+    progress, device, estimation, smoothing, learning
+        As in :func:`segment` (values are post-processed, never fused).
 
     Returns
     -------
@@ -171,14 +189,18 @@ def colorize(image: object, scribbles: object, *, method: str = "deepprop",
     grey = luminance(color)[:, :, None]
     strokes = as_scribbles(scribbles, grey.shape[:2])
     ab = rgb_to_lab(strokes.colors[None])[0, :, 1:]
-    out_ab = propagate_values(grey, strokes, ab, method=method, seed=seed,
-                              progress=progress, **options)
+    out_ab = propagate_values(grey, strokes, ab, method=method, seed=seed, progress=progress,
+                              device=device, estimation=estimation, smoothing=smoothing,
+                              learning=learning)
     lightness = rgb_to_lab(grey)[:, :, :1]
     return join_alpha(_lab_to_rgb(np.concatenate([lightness, out_ab], axis=2)), alpha)
 
 
-def recolor(image: object, scribbles: object, *, method: str = "deepprop", seed: int | None = 0,
-            progress: Progress = None, keep: Sequence[int] = (), **options) -> np.ndarray:
+def recolor(image: object, scribbles: object, *, method: str = _METHOD, seed: int | None = 0,
+            progress: Progress = None, keep: Sequence[int] = (), device: str = "auto",
+            estimation: EstimationOptions | None = None,
+            smoothing: SmoothingOptions | None = None,
+            learning: LearningOptions | None = None) -> np.ndarray:
     """Recolour a colour image from colour strokes, keeping its lightness (§6.4.2).
 
     Parameters
@@ -188,6 +210,8 @@ def recolor(image: object, scribbles: object, *, method: str = "deepprop", seed:
     method : {"deepprop", "ip", "scm", "levin"}
     keep : sequence of int
         Labels whose regions keep their original colour (a "keep" stroke).
+    seed, progress, device, estimation, smoothing, learning
+        As in :func:`colorize`.
 
     Returns
     -------
@@ -213,7 +237,8 @@ def recolor(image: object, scribbles: object, *, method: str = "deepprop", seed:
     for k in range(strokes.n_labels):
         table[k] = (0.0, 0.0, 1.0) if k in keep_set else (*ab[k], 0.0)
     values = propagate_values(color, strokes, table, method=method, seed=seed,
-                              progress=progress, **options)
+                              progress=progress, device=device, estimation=estimation,
+                              smoothing=smoothing, learning=learning)
     lab = rgb_to_lab(color)
     new_ab = values[:, :, :2] + values[:, :, 2:3] * lab[:, :, 1:]
     out = _lab_to_rgb(np.concatenate([lab[:, :, :1], new_ab], axis=2))
@@ -221,8 +246,10 @@ def recolor(image: object, scribbles: object, *, method: str = "deepprop", seed:
 
 
 def tone(image: object, scribbles: object, exposure: Sequence[float], *,
-         method: str = "deepprop", seed: int | None = 0, progress: Progress = None,
-         curves: Sequence[np.ndarray | None] | None = None, **options) -> np.ndarray:
+         method: str = _METHOD, seed: int | None = 0, progress: Progress = None,
+         curves: Sequence[np.ndarray | None] | None = None, device: str = "auto",
+         estimation: EstimationOptions | None = None, smoothing: SmoothingOptions | None = None,
+         learning: LearningOptions | None = None) -> np.ndarray:
     """Per-region tone adjustment: exposure (and optional curves) propagated from strokes.
 
     Each label's exposure (in stops) and curve are blended per pixel with the
@@ -234,11 +261,14 @@ def tone(image: object, scribbles: object, exposure: Sequence[float], *,
     image : array_like, (H, W), (H, W, 1|3|4)
         Alpha passes through untouched.
     exposure : sequence of float
-        One EV per label, in [-10, 10].
+        One EV per label, in the range of ``exposure`` in
+        :data:`patina.specs.propagation.VALUES` (docs/parameters.md).
     curves : sequence of (M, 2) array_like or None, optional
         Per label, a tone curve as control points (x, y) in [0, 1] with
         increasing x (linear interpolation), or None for the identity.
     method : {"deepprop", "ip", "scm", "levin"}
+    seed, progress, device, estimation, smoothing, learning
+        As in :func:`colorize`.
 
     Returns
     -------
@@ -255,14 +285,15 @@ def tone(image: object, scribbles: object, exposure: Sequence[float], *,
     strokes = as_scribbles(scribbles, color.shape[:2])
     k = strokes.n_labels
     try:
-        ev = [float(check_number(v, "exposure", *EXPOSURE_RANGE)) for v in exposure]
+        ev = [float(check_parameters(VALUES, {"exposure": v})["exposure"]) for v in exposure]
     except TypeError:
         raise InputError("exposure", "a sequence of EV values, one per label", exposure) from None
     if len(ev) != k:
         raise InputError("exposure", f"{k} values (one per stroke label)", exposure)
     curve_points = _check_curves(curves, k)
     weights = propagate_values(color, strokes, np.eye(k), method=method, seed=seed,
-                               progress=progress, **options)
+                               progress=progress, device=device, estimation=estimation,
+                              smoothing=smoothing, learning=learning)
     gain = np.exp2(weights @ np.asarray(ev, dtype=np.float32))[:, :, None]
     exposed = linear_to_srgb(np.clip(srgb_to_linear(color) * gain, 0.0, 1.0))
     if curve_points is not None:

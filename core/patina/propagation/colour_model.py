@@ -46,6 +46,7 @@ import numpy as np
 from scipy.special import logsumexp
 
 from ..progress import Progress, subrange
+from ..specs.propagation import SPEC
 from .graphcut import _FLOOR, Fusion, _label_sum, data_costs
 
 __all__ = ["Palette", "colour_costs", "fuse_with_colour"]
@@ -166,8 +167,10 @@ def _log_mixture(colours: np.ndarray, fit: np.ndarray, components: int,
 
 
 def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, strokes: np.ndarray,
-                     fuse: Callable[..., Fusion], *, iterations: int = 2,
-                     network_weight: float = 0.3, start: Callable[..., Fusion] | None = None,
+                     fuse: Callable[..., Fusion], *,
+                     iterations: int = SPEC["colour_iterations"].default,
+                     network_weight: float = SPEC["network_weight"].default,
+                     start: Callable[..., Fusion] | None = None,
                      start_iterations: int = 0, previous: Fusion | None = None,
                      rng: np.random.Generator, progress: Progress = None) -> Fusion:
     """The fusion of ``probabilities`` alternated with the labels' colour models (module doc).

@@ -15,6 +15,7 @@ import torch
 from numba import njit
 
 from ..progress import Progress, report
+from ..specs.propagation import SPEC
 from .features import extract
 from .network import one_thread
 
@@ -23,8 +24,8 @@ __all__ = ["estimate", "network_estimator", "superpixel_centres", "superpixels"]
 Estimator = Callable[[np.ndarray], np.ndarray]
 
 
-def superpixels(image: np.ndarray, fraction: float = 0.01, iterations: int = 10,
-                max_count: int = 4_000) -> np.ndarray:
+def superpixels(image: np.ndarray, fraction: float = SPEC["superpixel_fraction"].default,
+                iterations: int = 10, max_count: int = 4_000) -> np.ndarray:
     """SLIC superpixels (Achanta et al.; OpenCV-contrib's implementation).
 
     Parameters

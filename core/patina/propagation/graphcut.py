@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from ..progress import Progress, report
+from ..specs.propagation import SPEC
 from .maxflow import source_side
 
 __all__ = ["Fusion", "PixelGraph", "data_costs", "fuse_labels", "soft_masks"]
@@ -179,7 +180,7 @@ def data_costs(probabilities: np.ndarray) -> np.ndarray:
 
 
 def fuse_labels(probabilities: np.ndarray, strokes: np.ndarray, graph: PixelGraph, *,
-                smoothness: float = 40.0, segments: np.ndarray | None = None,
+                smoothness: float = SPEC["smoothness"].default, segments: np.ndarray | None = None,
                 band: float = 0.5, previous: Fusion | None = None, sweeps: int = 2,
                 cost: np.ndarray | None = None, progress: Progress = None) -> Fusion:
     """Labels minimising the energy in the module's docstring.

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import nnls
 
+from ..specs.propagation import SPEC
+
 __all__ = ["InstantPropagation"]
 
 
@@ -25,12 +27,12 @@ class InstantPropagation:
     ----------
     image : (H, W, c) ndarray of float32
     sigma_c, sigma_s : float
-        Feature weights (the thesis's comparison uses 5 and 1).
+        Feature weights (the spec's defaults, the thesis's comparison's 5 and 1).
     """
 
     image: np.ndarray
-    sigma_c: float = 5.0
-    sigma_s: float = 1.0
+    sigma_c: float = SPEC["sigma_c"].default
+    sigma_s: float = SPEC["sigma_s"].default
     centres: np.ndarray | None = None
     weights: np.ndarray | None = None
 

@@ -17,6 +17,8 @@ import numpy as np
 import torch
 
 from ..progress import Progress, report, subrange
+from ..specs.propagation import LEARNING
+from ..validate import check_fields
 from .features import FeatureCache, FeatureImage
 from .network import DeepPropNet, one_thread
 
@@ -28,6 +30,7 @@ __all__ = ["Adam", "LearningOptions", "cross_entropy", "learn", "learn_head", "s
 class LearningOptions:
     """Parameters of Algorithm 2 (defaults chosen by the ablation in
     ``benchmarks/bench_propagation.py``; the thesis's values noted where they differ).
+    Defaults and ranges are :data:`patina.specs.propagation.LEARNING`'s.
 
     Attributes
     ----------
@@ -88,23 +91,26 @@ class LearningOptions:
         thesis; seconds instead of tens of milliseconds on a CPU).
     """
 
-    fraction: float = 1.0
-    min_per_label: int = 100
-    max_samples: int = 1024
-    balanced: bool = True
-    batch_size: int = 32
-    learning_rate: float = 1e-3
-    epsilon: float = 0.01
-    gamma: float = 0.01
-    patience: int = 3
-    max_epochs: int = 30
-    max_steps: int = 100
-    update_steps: int = 50
-    correction_steps: int = 300
-    correction_rate: float = 3e-3
-    init: str = "lecun"
-    schedule: str = "two-stage"
-    update: str = "head"
+    fraction: float = LEARNING["fraction"].default
+    min_per_label: int = LEARNING["min_per_label"].default
+    max_samples: int = LEARNING["max_samples"].default
+    balanced: bool = LEARNING["balanced"].default
+    batch_size: int = LEARNING["batch_size"].default
+    learning_rate: float = LEARNING["learning_rate"].default
+    epsilon: float = LEARNING["epsilon"].default
+    gamma: float = LEARNING["gamma"].default
+    patience: int = LEARNING["patience"].default
+    max_epochs: int = LEARNING["max_epochs"].default
+    max_steps: int = LEARNING["max_steps"].default
+    update_steps: int = LEARNING["update_steps"].default
+    correction_steps: int = LEARNING["correction_steps"].default
+    correction_rate: float = LEARNING["correction_rate"].default
+    init: str = LEARNING["init"].default
+    schedule: str = LEARNING["schedule"].default
+    update: str = LEARNING["update"].default
+
+    def __post_init__(self) -> None:
+        check_fields(self, LEARNING)
 
 
 def subsample(labels: np.ndarray, fraction: float, min_per_label: int, max_samples: int,

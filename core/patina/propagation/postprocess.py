@@ -20,6 +20,7 @@ from scipy.sparse.linalg import cg, factorized
 
 from ..image import luminance
 from ..progress import Progress, report
+from ..specs.propagation import SPEC
 
 __all__ = ["Smoother", "edge_beta", "levin_affinity"]
 
@@ -122,7 +123,7 @@ class Smoother:
     #: Added to the diagonal so pixels cut off from every beta > 0 pixel stay solvable.
     RIDGE = 1e-8
 
-    def __init__(self, image: np.ndarray, lam: float = 5.0):
+    def __init__(self, image: np.ndarray, lam: float = SPEC["lam"].default):
         self.shape = image.shape[:2]
         self.lam = float(lam)
         phi = levin_affinity(image)

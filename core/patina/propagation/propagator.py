@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -13,11 +12,12 @@ import torch
 from ..errors import InputError
 from ..inputs import Scribbles, read_scribbles
 from ..progress import Progress, check_progress, report, subrange
+from ..specs.propagation import SPEC
 from ..validate import (
     as_image,
-    check_choice,
-    check_flag,
     check_number,
+    check_options,
+    check_parameters,
     check_seed,
     join_alpha,
     split_alpha,
@@ -30,12 +30,14 @@ from .graphcut import Fusion, PixelGraph, fuse_labels, soft_masks
 from .instant import InstantPropagation
 from .learning import LearningOptions, learn, learn_head, subsample, update_sample
 from .network import PATCH, DeepPropNet, one_thread
+from .options import EstimationOptions, FusionOptions, SmoothingOptions
 from .postprocess import Smoother
 from .sparse_control import SparseControlModel
 
 __all__ = ["METHODS", "Propagator", "Segmentation", "as_scribbles"]
 
-METHODS = ("deepprop", "ip", "scm")
+METHODS = SPEC["method"].values()
+_METHOD = SPEC["method"].default
 
 # Stroke colours come from 8-bit layers: within 1.5 levels per channel they are the same
 # stroke colour (a level of rounding on either side, with room for float error), so an
@@ -154,48 +156,21 @@ class Propagator:
         None draws a fresh seed (docs/api.md), kept in :attr:`seed`.
     device : str
         "auto" (CUDA when torch sees it, else CPU), "cpu", "cuda", ...
-    superpixel_fraction : float or None
-        Superpixels per pixel for the estimation (§6.3.1) and the fusion's first
-        cut (at most 4,000; above ``fusion_pixels`` SLIC runs on the fusion's
-        grid); None evaluates every pixel.
-    lam : float
-        lambda of the post-processing (Eq. 6.15).
-    postprocess : bool
-        Refine the estimated maps with Eq. 6.15.
-    refine : bool
-        Fuse :meth:`predict`'s maps with the image's edges in a graph cut
-        (:mod:`.graphcut`; not in the thesis): the network's probabilities and
-        the labels' colour models (:mod:`.colour_model`) are its data term,
-        strokes are kept, every region of a label not connected to a stroke of
-        that label goes to its neighbours' (:mod:`.connectivity`), and the
-        labels are turned into soft masks by a guided filter. False gives the
-        thesis's pipeline alone (Eq. 6.15 on the maps).
-    smoothness : float
-        The graph cut's weight of a label change across an edge of no contrast.
-    colour_iterations : int
-        Colour-model fits alternated with the cut (GrabCut's iterations); 0
-        fuses the network's maps alone.
-    grabcut_iterations : int
-        Colour-only cuts from GrabCut's start (every unstroked pixel the
-        background's) that give a fresh fusion's colour models their first
-        labels (:mod:`.colour_model`); on the pixel grid with two labels, on
-        the superpixels with more (each cut is then 2 K max-flows); an update
-        resumes from the last fusion's labels. 0 starts both from the
-        network's cut.
-    network_weight : float
-        The weight of the network's -ln p against the colour models' term.
-    fusion_pixels : int
-        Larger images are fused at a reduced size (area-averaged maps, the
-        labels scaled back and the soft masks made at full size). 307,200 is a
-        VGA frame, the largest GrabCut image (640 x 480), whose results it
-        leaves as they were. On those images upscaled 2.6 times (10 of them),
-        400,000 had scored as 600,000 (F1 0.790 and 0.780, 4,000 superpixels)
-        with predict() taking a third less time; with GrabCut's start on the
-        grid, 400,000 took 5.1 s at 1800 x 1200 (the benchmark's target: 5 s).
+    estimation : EstimationOptions, optional
+        How the maps are estimated (superpixels, the baselines' weights).
+    smoothing : SmoothingOptions, optional
+        The thesis's post-processing (Eq. 6.15), used when ``fusion.refine`` is off.
+    fusion : FusionOptions, optional
+        The graph-cut fusion with the image's edges (:mod:`.graphcut`; not in
+        the thesis).
     learning : LearningOptions, optional
-        Algorithm 2's parameters; keyword overrides of its fields are accepted too.
-    sigma_c, sigma_s : float
-        The baselines' feature weights (colour, position).
+        Algorithm 2's parameters.
+
+    Each is checked when it is made and defaults to its class's defaults (those of
+    :data:`patina.specs.propagation.SPEC` and ``LEARNING``); the instance keeps them
+    as attributes of the same names. The pipeline of :meth:`predict` reads as its
+    steps: :meth:`estimate` (``estimation``), then :meth:`_fuse` (``fusion``) or
+    :meth:`_smooth` (``smoothing``).
 
     Raises
     ------
@@ -203,13 +178,11 @@ class Propagator:
         A bad image (NaN, smaller than the 9 x 9 patch, wrong channels) or option.
     """
 
-    def __init__(self, image: object, *, method: str = "deepprop", seed: int | None = 0,
-                 device: str = "auto", superpixel_fraction: float | None = 0.01,
-                 lam: float = 5.0, postprocess: bool = True, refine: bool = True,
-                 smoothness: float = 40.0, colour_iterations: int = 2,
-                 grabcut_iterations: int = 5, network_weight: float = 0.3,
-                 fusion_pixels: int = 307_200, learning: LearningOptions | None = None,
-                 sigma_c: float = 5.0, sigma_s: float = 1.0, **learning_options):
+    def __init__(self, image: object, *, method: str = _METHOD, seed: int | None = 0,
+                 device: str = "auto", estimation: EstimationOptions | None = None,
+                 smoothing: SmoothingOptions | None = None,
+                 fusion: FusionOptions | None = None,
+                 learning: LearningOptions | None = None):
         # Measured peak of segment() at its defaults: about 1.5 kB per pixel (features,
         # superpixels, graph cut, smoothing), so refuse up front what cannot fit.
         colour, alpha = split_alpha(as_image(image, "image", channels=(1, 3, 4),
@@ -217,30 +190,13 @@ class Propagator:
                                              working_set=WORKING_SET_BYTES_PER_PIXEL))
         self.image = np.ascontiguousarray(colour)
         self.alpha = None if alpha is None else np.ascontiguousarray(alpha)
-        self.method = check_choice(method, "method", METHODS)
+        self.method = check_parameters(SPEC, {"method": method})["method"]
         self.seed = check_seed(seed)
         self.device = _device(device)
-        if superpixel_fraction is not None:
-            check_number(superpixel_fraction, "superpixel_fraction", 0, 1, low_open=True)
-        self.superpixel_fraction = superpixel_fraction
-        self.lam = check_number(lam, "lam", 0)
-        self.postprocess = check_flag(postprocess, "postprocess")
-        self.refine = check_flag(refine, "refine")
-        self.smoothness = check_number(smoothness, "smoothness", 0)
-        self.colour_iterations = int(check_number(colour_iterations, "colour_iterations", 0,
-                                                  integer=True))
-        self.grabcut_iterations = int(check_number(grabcut_iterations, "grabcut_iterations", 0,
-                                                   integer=True))
-        self.network_weight = check_number(network_weight, "network_weight", 0, low_open=True)
-        self.fusion_pixels = int(check_number(fusion_pixels, "fusion_pixels", 1, integer=True))
-        self.sigma_c = check_number(sigma_c, "sigma_c", 0, low_open=True)
-        self.sigma_s = check_number(sigma_s, "sigma_s", 0)
-        base = learning or LearningOptions()
-        unknown = set(learning_options) - {f.name for f in dataclasses.fields(LearningOptions)}
-        if unknown:
-            raise InputError(sorted(unknown)[0], "an option of LearningOptions or Propagator",
-                             learning_options[sorted(unknown)[0]])
-        self.learning = _check_learning(dataclasses.replace(base, **learning_options))
+        self.estimation = check_options(EstimationOptions, estimation, "estimation")
+        self.smoothing = check_options(SmoothingOptions, smoothing, "smoothing")
+        self.fusion = check_options(FusionOptions, fusion, "fusion")
+        self.learning = check_options(LearningOptions, learning, "learning")
         self.scribbles: Scribbles | None = None
         self.net: DeepPropNet | None = None
         self._net_colors = np.zeros((0, 3), np.float32)
@@ -273,11 +229,11 @@ class Propagator:
     @property
     def segments(self) -> np.ndarray | None:
         """SLIC superpixels of the image (computed once), or None in full-resolution mode."""
-        if self._segments is None and self.superpixel_fraction is not None:
+        if self._segments is None and self.estimation.superpixel_fraction is not None:
             # Above fusion_pixels SLIC runs on the fusion's grid (superpixels of a side of
             # ten or more pixels lose little there) and its labels are scaled back.
             small = superpixels(self._to_fusion(self.image, cv2.INTER_AREA),
-                                self.superpixel_fraction / self.fusion_scale ** 2)
+                                self.estimation.superpixel_fraction / self.fusion_scale ** 2)
             self._segments = small if self.fusion_scale == 1.0 else cv2.resize(
                 small, self.shape[::-1], interpolation=cv2.INTER_NEAREST)
         return self._segments
@@ -286,14 +242,14 @@ class Propagator:
     def smoother(self) -> Smoother:
         """The post-processing system for this image (built once)."""
         if self._smoother is None:
-            self._smoother = Smoother(self.image, self.lam)
+            self._smoother = Smoother(self.image, self.smoothing.lam)
         return self._smoother
 
     @property
     def fusion_scale(self) -> float:
         """The size of the fusion's grid relative to the image's (1 up to ``fusion_pixels``)."""
         h, w = self.shape
-        return min(1.0, float(np.sqrt(self.fusion_pixels / (h * w))))
+        return min(1.0, float(np.sqrt(self.fusion.fusion_pixels / (h * w))))
 
     def _to_fusion(self, array: np.ndarray, interpolation: int) -> np.ndarray:
         if self.fusion_scale == 1.0:
@@ -329,25 +285,26 @@ class Propagator:
     def _fuse(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Graph-cut labels from the maps (:mod:`.graphcut`), made soft masks at full size."""
         strokes = self.scribbles.labels
-        made_with = (self.smoothness, self.colour_iterations, self.grabcut_iterations,
-                     self.network_weight)
+        options = self.fusion
+        made_with = (options.smoothness, options.colour_iterations, options.grabcut_iterations,
+                     options.network_weight)
         if self._fusion is None or self._fused_with != made_with:
             # A predict() with nothing changed since the last one keeps its labels: the
             # colour models' alternation, resumed, would move them on (colour_model).
             segments = self.segments
             small = self._to_fusion(strokes, cv2.INTER_NEAREST)
             grid = functools.partial(fuse_labels, strokes=small, graph=self.graph,
-                                     smoothness=self.smoothness)
+                                     smoothness=options.smoothness)
             fuse = grid if segments is None else functools.partial(
                 grid, segments=self._to_fusion(segments, cv2.INTER_NEAREST))
             # GrabCut's start on the pixel grid (on the superpixels it scored F1 0.867 against
             # 0.886 on GrabCut-50, benchmarks' ablation); with more labels a grid cut is 2 K
             # max-flows, the superpixels' a fraction of one.
             self._fusion = fuse_with_colour(self.palette, self._to_fusion(z, cv2.INTER_AREA),
-                                            small, fuse, iterations=self.colour_iterations,
-                                            network_weight=self.network_weight,
+                                            small, fuse, iterations=options.colour_iterations,
+                                            network_weight=options.network_weight,
                                             start=grid if z.shape[2] == 2 else fuse,
-                                            start_iterations=self.grabcut_iterations,
+                                            start_iterations=options.grabcut_iterations,
                                             previous=self._fusion,
                                             rng=np.random.default_rng(self.seed),
                                             progress=progress)
@@ -434,11 +391,12 @@ class Propagator:
         if self.method in ("ip", "scm"):  # fitted to all stroke pixels (centres drawn from them)
             index = np.flatnonzero(scribbles.labels.ravel() >= 0)
             targets = scribbles.labels.ravel()[index]
+            weights = (self.estimation.sigma_c, self.estimation.sigma_s)
             if self.method == "ip":
-                self.model = InstantPropagation(self.image, self.sigma_c, self.sigma_s).fit(
+                self.model = InstantPropagation(self.image, *weights).fit(
                     index, targets, k, self._rng)
             else:
-                self.model = SparseControlModel(self.image, self.sigma_c, self.sigma_s).fit(
+                self.model = SparseControlModel(self.image, *weights).fit(
                     index, targets, k, self._rng, progress=progress)
             report(progress, 1.0, "fitted")
             return
@@ -531,7 +489,7 @@ class Propagator:
 
     def predict(self, progress: Progress = None) -> Segmentation:
         """Estimate the probability maps, then fuse them with the image's edges (or,
-        with ``refine=False``, post-process them with Eq. 6.15, §6.3).
+        with ``fusion.refine`` off, post-process them with Eq. 6.15, §6.3).
 
         Returns
         -------
@@ -540,9 +498,9 @@ class Propagator:
         check_progress(progress)
         z = self.estimate(subrange(progress, 0.0, 0.4))
         k = z.shape[2]
-        if self.refine and k > 1:
+        if self.fusion.refine and k > 1:
             z = self._fuse(z, subrange(progress, 0.4, 0.9))
-        elif self.postprocess and k > 1:
+        elif self.smoothing.postprocess and k > 1:
             # Eq. 6.15's z_i on the stroke pixels is the stroke's own label (the thesis
             # leaves z there to the estimate, whose superpixel can be another label's
             # when a thin stroke crosses it off its centre).
@@ -594,22 +552,3 @@ def _renumbering(keep: list[int | None], count: int) -> np.ndarray:
             renumber[row] = new
     return renumber
 
-
-def _check_learning(options: LearningOptions) -> LearningOptions:
-    check_number(options.fraction, "fraction", 0, 1, low_open=True)
-    check_number(options.min_per_label, "min_per_label", 1, integer=True)
-    check_number(options.max_samples, "max_samples", 2, integer=True)
-    check_number(options.batch_size, "batch_size", 1, integer=True)
-    check_number(options.learning_rate, "learning_rate", 0, low_open=True)
-    check_number(options.epsilon, "epsilon", 0)
-    check_number(options.gamma, "gamma", 0)
-    check_number(options.patience, "patience", 1, integer=True)
-    check_number(options.max_epochs, "max_epochs", 1, integer=True)
-    check_number(options.max_steps, "max_steps", 1, integer=True)
-    check_number(options.update_steps, "update_steps", 1, integer=True)
-    check_number(options.correction_steps, "correction_steps", 1, integer=True)
-    check_number(options.correction_rate, "correction_rate", 0, low_open=True)
-    check_choice(options.init, "init", ("lecun", "inverse"))
-    check_choice(options.schedule, "schedule", ("two-stage", "joint"))
-    check_choice(options.update, "update", ("head", "whole"))
-    return options

@@ -31,7 +31,7 @@ from ..errors import InputError
 from ..inputs import Scribbles, read_mask, read_scribbles
 from ..progress import Progress, check_progress, report
 from ..specs.reflection import SPEC
-from ..validate import as_image, check_parameters, split_alpha
+from ..validate import as_image, check_options, check_parameters, split_alpha
 from .camera import Camera, fresnel_angle, reflectance_at_normal, schlick
 from .composite import ReflectionObject
 from .matte import ReflectionMatte
@@ -233,13 +233,10 @@ gradient_min
     >>> [round(float(v), 2) for v in matte.transmission], round(matte.theta_o_deg)
     ([0.05, 0.1, 0.2], 80)
     """
-    from dataclasses import replace
-
-    given = {"ior": ior, "fit_ior": fit_ior, "phi_deg": phi_deg, "flat": flat, "kernel": kernel,
-             "sigma": sigma, "downsample": downsample, "window": window, "keep": keep,
-             "transmission": transmission, "gradient_min": gradient_min}
-    params = replace(params or MattingParameters(),
-                     **{k: v for k, v in given.items() if v is not None})
+    params = check_options(MattingParameters, params, "params", {
+        "ior": ior, "fit_ior": fit_ior, "phi_deg": phi_deg, "flat": flat, "kernel": kernel,
+        "sigma": sigma, "downsample": downsample, "window": window, "keep": keep,
+        "transmission": transmission, "gradient_min": gradient_min})
     progress = check_progress(progress)
     # Measured peak growth of a wavy-water matte at 1000 x 1000: about 215 bytes a pixel
     # (pyramid, gradients, samples, filter): refuse up front what cannot fit.

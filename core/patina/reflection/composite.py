@@ -51,7 +51,7 @@ class ReflectionObject:
 
     layer: np.ndarray
     at: tuple[float, float] | None = None
-    height: float = 0.0
+    height: float = COMPOSITE["height"].default
     contact: np.ndarray | None = None
 
 

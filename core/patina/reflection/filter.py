@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..specs.reflection import SPEC
+
 __all__ = ["angle_bilateral", "wave_kernel_size"]
 
 # exp(-beta^2 / sigma) (Eq. 5.13) as a table over the cosine of beta: arccos and exp per
@@ -40,7 +42,7 @@ def angle_bilateral(
     transmission: np.ndarray,
     region: np.ndarray,
     kernel: int,
-    sigma: float = 0.01,
+    sigma: float = SPEC["sigma"].default,
 ) -> np.ndarray:
     """Filter ``reflection`` inside ``region`` with Eqs. 5.12-5.14.
 

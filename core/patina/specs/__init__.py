@@ -17,6 +17,7 @@ parser from it without importing the methods, and a host plug-in's copy of
 the host layer can read it.
 
 - :mod:`.stains`: water-flow stains (thesis chapter 3).
+- :mod:`.propagation`: edit propagation (thesis chapter 6).
 - :mod:`.weathering`: weathering with geometric details (thesis chapter 4).
 - :mod:`.reflection`: reflection matting and compositing (thesis chapter 5).
 - :mod:`.__main__`: ``python -m patina.specs docs/parameters.md``.
@@ -34,7 +35,7 @@ __all__ = ["KINDS", "SPECS", "Parameter", "Spec", "add_options", "load", "markdo
 #: Parameter kinds (the hosts' dialogs show each; see :data:`patina.hosts.jobs.PARAM_KINDS`).
 KINDS = ("float", "int", "bool", "choice", "color")
 #: The spec modules of this package, in the order users see the methods.
-SPECS = ("reflection", "stains", "weathering")
+SPECS = ("propagation", "reflection", "stains", "weathering")
 
 
 @dataclass(frozen=True)
@@ -64,13 +65,18 @@ class Parameter:
     odd : bool
         An ``int`` that must be odd.
     auto : str
-        For a parameter whose default is None: what None means (``from the waves``).
+        For a parameter that may be None: what None means (``from the waves``); a None
+        default needs it.
     step : float
         The smallest step a dialog offers; an open end shows as ``low + step``.
     choices : tuple of (value, label)
         The values of a ``choice`` parameter, with what a dialog shows.
     metavar : str
         The CLI's placeholder for the value.
+    cli : str or None
+        The CLI's option where it is not :attr:`option`'s ``--name`` (``--no-name``
+        for a flag that is on); "" where the CLI has none (the docs' table leaves
+        its cell empty).
     """
 
     name: str
@@ -89,6 +95,7 @@ class Parameter:
     step: float = 0.0
     choices: tuple[tuple[str, str], ...] = ()
     metavar: str = "V"
+    cli: str | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -104,8 +111,11 @@ class Parameter:
 
     @property
     def option(self) -> str:
-        """The CLI's option, ``--water-amount``."""
-        return "--" + self.name.replace("_", "-")
+        """The CLI's option, ``--water-amount`` (``--no-refine`` for a flag that is on)."""
+        if self.cli is not None:
+            return self.cli
+        flag_on = self.kind == "bool" and self.default
+        return ("--no-" if flag_on else "--") + self.name.replace("_", "-")
 
     def values(self) -> tuple[str, ...]:
         """The values of a ``choice`` parameter."""
@@ -202,16 +212,19 @@ def add_options(parser: argparse.ArgumentParser, spec: Spec,
                 names: Iterable[str] | None = None, **types) -> None:
     """Add the CLI option of each parameter called ``names`` (default: all).
 
-    ``bool`` parameters that default to off become flags; ``types`` gives the
-    argparse type of an option by name where text needs parsing (a colour).
-    The values are checked by the method, through the spec.
+    ``bool`` parameters become flags (``--no-refine`` for one that is on);
+    ``types`` gives the argparse type of an option by name where text needs
+    parsing (a colour). The values are checked by the method, through the spec.
     """
     for p in spec.select(names):
+        if not p.option:
+            raise ValueError(f"{p.name}: the spec keeps it off the CLI (cli='')")
         text = p.help_text().replace("%", "%%")  # argparse expands %(default)s and the like
         if p.kind == "bool":
             if p.default:
-                raise ValueError(f"{p.name}: a CLI flag must default to off")
-            parser.add_argument(p.option, action="store_true", help=text)
+                text = "do not " + text
+            parser.add_argument(p.option, dest=p.name,
+                                action="store_false" if p.default else "store_true", help=text)
         elif p.kind == "choice":
             parser.add_argument(p.option, choices=p.values(), default=p.default,
                                 help=text)
@@ -232,7 +245,8 @@ def markdown_table(spec: Spec) -> str:
         kind = {"choice": " / ".join(p.values()), "bool": "on / off",
                 "color": "RGB in [0, 1]"}.get(p.kind, p.range_text() + (", odd" if p.odd else ""))
         rows.append("| " + " | ".join(_cell(c) for c in (
-            f"`{p.name}` ({p.label})", f"`{p.option}`", p.symbol, p.default_text(), kind,
+            f"`{p.name}` ({p.label})", f"`{p.option}`" if p.option else "", p.symbol,
+            p.default_text(), kind,
             p.unit, p.help)) + " |")
     return "\n".join(rows)
 

@@ -18,6 +18,7 @@ _AMOUNT = Parameter("amount", "float", 0.5, 0.0, 1.0, label="Amount", metavar="T
                     symbol="§4.1", help="Weathering time: 0 leaves the image as it is, 1 "
                     "weathers (or deweathers) every pixel fully where K_w = 1.")
 _DETAILS = Parameter("geometric_details", "bool", True, label="Geometric details",
+                     cli="--no-details",
                      help="Add (or smooth away) the weathered surface's fine shading; off: "
                      "reflectance only (Bandeira and Walter).")
 
@@ -33,19 +34,20 @@ SPEC = Spec("weather", "Weather and deweather (`patina.weather`, `patina.deweath
               metavar="T", symbol="t, Eqs. 4.3-4.5",
               help="Weathering threshold: pixels of degree >= t are the texture source, and a "
               "pixel gains or loses geometric details once its degree has moved by t."),
-    Parameter("luminance_weight", "float", 0.5, 0.0, 1.0, label="Luminance weight",
+    Parameter("luminance_weight", "float", 0.5, 0.0, 1.0, cli="", label="Luminance weight",
               symbol="§4.1", help="Weight of L against a and b in the Lab distance that "
               "places a pixel between the least- and the most-weathered colour."),
-    Parameter("bins", "int", 64, 4, 1024, label="Degree bins", symbol="§4.1",
+    Parameter("bins", "int", 64, 4, 1024, cli="", label="Degree bins", symbol="§4.1",
               help="Degree bins of the appearance map."),
-    Parameter("smoothness", "float", 1.0, 0.0, 100.0, low_open=True, label="Smoothness",
+    Parameter("smoothness", "float", 1.0, 0.0, 100.0, low_open=True, cli="", label="Smoothness",
               symbol="Eq. 4.2", help="Reach of the edge-aware envelope interpolation between "
               "extrema, in multiples of the level's window."),
-    Parameter("neighbourhood", "int", 5, 3, 15, odd=True, unit="px", label="Neighbourhood",
+    Parameter("neighbourhood", "int", 5, 3, 15, odd=True, unit="px", cli="",
+              label="Neighbourhood",
               help="Side of Ashikhmin's square neighbourhood in the synthesis."),
-    Parameter("passes", "int", 1, 1, 4, label="Synthesis passes",
+    Parameter("passes", "int", 1, 1, 4, cli="", label="Synthesis passes",
               help="Synthesis passes; later passes compare the full neighbourhood."),
-    Parameter("spread", "float", 4.0, 1.0, 200.0, unit="%", label="Spread",
+    Parameter("spread", "float", 4.0, 1.0, 200.0, unit="%", cli="", label="Spread",
               help="Size of the neighbourhood, in percent of the region's larger side, over "
               "which weathered surroundings speed weathering up."),
 ))

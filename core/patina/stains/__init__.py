@@ -19,7 +19,6 @@ perspective, so that streaks get narrower and fainter where it recedes.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -29,7 +28,7 @@ from ..errors import InputError
 from ..image import luminance
 from ..inputs.polyline import clip_polyline
 from ..progress import Progress, check_progress, report
-from ..validate import CONVERSION_ERRORS, as_image, check_parameters, check_seed
+from ..validate import CONVERSION_ERRORS, as_image, check_options, check_parameters, check_seed
 from .mesh import control_points, identity_grid, mesh_grid
 from .params import SPEC, StainParameters
 from .render import DEFAULT_COLOR, composite, parse_color, pick_color, stain_layer
@@ -77,16 +76,6 @@ class StainResult:
     steps: int
     params: StainParameters
     seed: int
-
-
-def _parameters(params: object, **fields: float | None) -> StainParameters:
-    """``params`` (default: the defaults) with the fields given as keywords replaced."""
-    if params is None:
-        params = StainParameters()
-    elif not isinstance(params, StainParameters):
-        raise InputError("params", "a StainParameters or None", params)
-    given = {name: value for name, value in fields.items() if value is not None}
-    return dataclasses.replace(params, **given) if given else params
 
 
 def _polylines(lines: object, name: str, shape: tuple[int, int], *, inside: bool
@@ -237,9 +226,10 @@ def water_stains(
     img = as_image(image, working_set=48 + 4 * 4)
     model = check_parameters(SPEC, {"model": model})["model"]
     height, width = img.shape[:2]
-    params = _parameters(params, water_amount=water_amount, particle_size=particle_size,
-                         absorptivity=absorptivity, roughness=roughness,
-                         deposition_amount=deposition_amount, resolvability=resolvability)
+    params = check_options(StainParameters, params, "params", {
+        "water_amount": water_amount, "particle_size": particle_size,
+        "absorptivity": absorptivity, "roughness": roughness,
+        "deposition_amount": deposition_amount, "resolvability": resolvability})
     source_lines = _polylines(sources, "sources", (height, width), inside=True)
     if not source_lines:
         raise InputError("sources", "at least one source line", sources)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from ..progress import Progress, report, subrange
 from ..specs.weathering import DETAILS, SPEC, TRANSFER
+from ..validate import check_options
 from .params import WeatheringParameters
 from .session import WeatheringResult, WeatheringSession
 
@@ -34,8 +35,11 @@ def weather(image: object, roi: object, least: object, most: object, *,
             amount: float = SPEC["amount"].default,
             brush: object = None, geometric_details: bool = DETAILS,
             sample_rect: object = "auto", params: WeatheringParameters | None = None,
-            seed: int | None = 0, progress: Progress = None, **fields: object
-            ) -> WeatheringResult:
+            threshold: float | None = None, luminance_weight: float | None = None,
+            bins: int | None = None, detail_scales: tuple[int, ...] | None = None,
+            smoothness: float | None = None, neighbourhood: int | None = None,
+            passes: int | None = None, spread: float | None = None,
+            seed: int | None = 0, progress: Progress = None) -> WeatheringResult:
     """Weather a region of a photograph, with geometric details (§4.2.3).
 
     Parameters
@@ -53,9 +57,12 @@ def weather(image: object, roi: object, least: object, most: object, *,
         Painted weathering factor K_w (white = full speed); default 1.
     geometric_details : bool, default True
         False gives Bandeira and Walter's reflectance-only result.
-    sample_rect, params, seed, progress, **fields
-        See :class:`WeatheringSession`; any field of
-        :class:`WeatheringParameters` as a keyword overrides ``params``.
+    sample_rect, params, seed, progress
+        See :class:`WeatheringSession`.
+    threshold, luminance_weight, bins, detail_scales, smoothness, neighbourhood, passes, \
+spread
+        The fields of :class:`WeatheringParameters`; each one given overrides
+        that field of ``params`` (None keeps it).
 
     Returns
     -------
@@ -77,9 +84,11 @@ def weather(image: object, roi: object, least: object, most: object, *,
     >>> bool(out.degree.min() == 1.0), bool(np.abs(out.image[16, 4] - plate[16, 28]).max() < 0.02)
     (True, True)
     """
+    params = _parameters(params, threshold, luminance_weight, bins, detail_scales, smoothness,
+                         neighbourhood, passes, spread)
     session = WeatheringSession(image, roi, least, most, geometric_details=geometric_details,
                                 sample_rect=sample_rect, params=params, seed=seed,
-                                progress=subrange(progress, 0.0, 0.95), **fields)
+                                progress=subrange(progress, 0.0, 0.95))
     return _finish(session, amount, "weather", brush, progress)
 
 
@@ -87,8 +96,11 @@ def deweather(image: object, roi: object, least: object, most: object, *,
               amount: float = SPEC["amount"].default,
               brush: object = None, geometric_details: bool = DETAILS,
               sample_rect: object = "auto", params: WeatheringParameters | None = None,
-              seed: int | None = 0, progress: Progress = None, **fields: object
-              ) -> WeatheringResult:
+              threshold: float | None = None, luminance_weight: float | None = None,
+              bins: int | None = None, detail_scales: tuple[int, ...] | None = None,
+              smoothness: float | None = None, neighbourhood: int | None = None,
+              passes: int | None = None, spread: float | None = None,
+              seed: int | None = 0, progress: Progress = None) -> WeatheringResult:
     """Deweather a region: degrees fall and weathered roughness is smoothed (§4.2.4, Eq. 4.5).
 
     The arguments are those of :func:`weather`; ``amount = 1`` takes every
@@ -105,9 +117,11 @@ def deweather(image: object, roi: object, least: object, most: object, *,
     >>> bool(out.degree.max() == 0.0), bool(np.abs(out.image[16, 28] - plate[16, 4]).max() < 0.02)
     (True, True)
     """
+    params = _parameters(params, threshold, luminance_weight, bins, detail_scales, smoothness,
+                         neighbourhood, passes, spread)
     session = WeatheringSession(image, roi, least, most, geometric_details=geometric_details,
                                 sample_rect=sample_rect, params=params, seed=seed,
-                                progress=subrange(progress, 0.0, 0.95), **fields)
+                                progress=subrange(progress, 0.0, 0.95))
     return _finish(session, amount, "deweather", brush, progress)
 
 
@@ -117,8 +131,12 @@ def weathering_transfer(image: object, roi: object, exemplar: object, exemplar_r
                         amount: float = TRANSFER["amount"].default,
                         synthesize_degree: bool | None = None, brush: object = None,
                         geometric_details: bool = DETAILS, sample_rect: object = "auto",
-                        params: WeatheringParameters | None = None, seed: int | None = 0,
-                        progress: Progress = None, **fields: object) -> WeatheringResult:
+                        params: WeatheringParameters | None = None,
+                        threshold: float | None = None, luminance_weight: float | None = None,
+                        bins: int | None = None, detail_scales: tuple[int, ...] | None = None,
+                        smoothness: float | None = None, neighbourhood: int | None = None,
+                        passes: int | None = None, spread: float | None = None,
+                        seed: int | None = 0, progress: Progress = None) -> WeatheringResult:
     """Weather a target object with another image's weathering (§4.3).
 
     The exemplar's region is analysed like :func:`weather`'s (its degree and
@@ -141,7 +159,7 @@ def weathering_transfer(image: object, roi: object, exemplar: object, exemplar_r
         Use the exemplar's degree map, synthesised (Ashikhmin) to the
         target's region, as the initial degree map. Default: True when the
         target has no samples.
-    brush, geometric_details, sample_rect, params, seed, progress, **fields
+    brush, geometric_details, sample_rect, params, threshold, ..., spread, seed, progress
         As in :func:`weather` (the sampling rectangle is in exemplar pixels).
 
     Returns
@@ -170,9 +188,20 @@ def weathering_transfer(image: object, roi: object, exemplar: object, exemplar_r
     session = WeatheringSession.transfer(
         image, roi, exemplar, exemplar_roi, exemplar_least, exemplar_most, least=least,
         most=most, synthesize_degree=synthesize_degree, geometric_details=geometric_details,
-        sample_rect=sample_rect, params=params, seed=seed,
-        progress=subrange(progress, 0.0, 0.95), **fields)
+        sample_rect=sample_rect, params=_parameters(
+            params, threshold, luminance_weight, bins, detail_scales, smoothness, neighbourhood,
+            passes, spread), seed=seed, progress=subrange(progress, 0.0, 0.95))
     return _finish(session, amount, "weather", brush, progress)
+
+
+def _parameters(params: object, threshold: object, luminance_weight: object, bins: object,
+                detail_scales: object, smoothness: object, neighbourhood: object, passes: object,
+                spread: object) -> WeatheringParameters:
+    """``params`` with the fields given as keywords replaced (the shared helper)."""
+    return check_options(WeatheringParameters, params, "params", {
+        "threshold": threshold, "luminance_weight": luminance_weight, "bins": bins,
+        "detail_scales": detail_scales, "smoothness": smoothness,
+        "neighbourhood": neighbourhood, "passes": passes, "spread": spread})
 
 
 def _finish(session: WeatheringSession, amount: float, mode: str, brush: object,

@@ -15,6 +15,7 @@ from ..validate import (
     as_mask,
     check_choice,
     check_number,
+    check_options,
     check_parameters,
     check_seed,
     join_alpha,
@@ -29,7 +30,7 @@ from .appearance import (
     sample_pixels,
 )
 from .decompose import decompose
-from .params import WeatheringParameters, parameters
+from .params import WeatheringParameters
 from .render import brush_dab, evolve, growth_rate, render_box
 from .synthesis import synthesize
 
@@ -220,15 +221,12 @@ class WeatheringSession:
         when it holds fewer than 64 source pixels; None the whole region.
     params : WeatheringParameters, optional
         Tuning (threshold t, Lab weights, scales, synthesis); default its
-        defaults.
+        defaults. (:func:`patina.weather` also takes its fields as keywords.)
     seed : int or None, default 0
         Seed of the synthesis; the same seed gives the same output. None
         draws one (recorded in :attr:`seed` and the results).
     progress : callable (fraction, message), optional
         Preprocessing progress; may raise :class:`patina.Cancelled`.
-    **fields
-        Any field of :class:`WeatheringParameters` (``threshold=0.4``, ...)
-        overrides that field of ``params``.
 
     Attributes
     ----------
@@ -244,13 +242,12 @@ class WeatheringSession:
     def __init__(self, image: object, roi: object, least: object, most: object, *,
                  geometric_details: bool = DETAILS, sample_rect: object = "auto",
                  params: WeatheringParameters | None = None, seed: int | None = 0,
-                 progress: Progress = None, _transfer: dict | None = None,
-                 **fields: object) -> None:
+                 progress: Progress = None, _transfer: dict | None = None) -> None:
         # Measured peak growth of a session with one amount at 1000 x 1000: about 200 bytes a
         # pixel (Lab, shading, decomposition, synthesis): refuse up front what cannot fit.
         img = as_image(image, channels=(3, 4), working_set=WORKING_SET_BYTES_PER_PIXEL)
         self._source, self._alpha = split_alpha(img)
-        self.params = parameters(params, fields)
+        self.params = check_options(WeatheringParameters, params)
         self.geometric_details = bool(geometric_details)
         self.seed = check_seed(seed)
         self._sample_rect = sample_rect
@@ -296,7 +293,7 @@ class WeatheringSession:
                  most: object = None, synthesize_degree: bool | None = None,
                  geometric_details: bool = DETAILS, sample_rect: object = "auto",
                  params: WeatheringParameters | None = None, seed: int | None = 0,
-                 progress: Progress = None, **fields: object) -> WeatheringSession:
+                 progress: Progress = None) -> WeatheringSession:
         """A session that weathers ``image`` with the weathering of ``exemplar`` (§4.3).
 
         See :func:`patina.weathering_transfer` for the arguments; the session's
@@ -312,7 +309,7 @@ class WeatheringSession:
                 else bool(synthesize_degree)}
         return cls(image, roi, least, most, geometric_details=geometric_details,
                    sample_rect=sample_rect, params=params, seed=seed, progress=progress,
-                   _transfer=spec, **fields)
+                   _transfer=spec)
 
     # -- preprocessing -------------------------------------------------------------------
 

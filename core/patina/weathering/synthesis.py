@@ -18,6 +18,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..progress import Progress, report
+from ..specs.weathering import SPEC
 
 __all__ = ["synthesize"]
 
@@ -106,7 +107,8 @@ def _synthesize_rows(exemplar, allowed, target, src_y, src_x, out, half, full, r
 
 
 def synthesize(exemplar: np.ndarray, allowed: np.ndarray, target: np.ndarray, *,
-               neighbourhood: int = 5, passes: int = 1, seed: int | None = None,
+               neighbourhood: int = SPEC["neighbourhood"].default,
+               passes: int = SPEC["passes"].default, seed: int | None = None,
                name: str = "sample_rect", progress: Progress = None
                ) -> tuple[np.ndarray, np.ndarray]:
     """Fill ``target`` with texture copied from the ``allowed`` pixels of ``exemplar``.

@@ -9,22 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...propagation.applications import EXPOSURE_RANGE, VALUE_METHODS
-from ...propagation.propagator import METHODS
+from ...specs.propagation import SPEC, VALUES
 from ..jobs import IMAGE, REGION, SEED, Input, Job, Output, Param, register
-
-# What the dialogs show for each method of patina.propagation.
-_METHOD_LABELS = {"deepprop": "DeepProp (learned, thesis ch. 6)",
-                  "ip": "Instant Propagation (Li et al. 2010)",
-                  "scm": "Sparse Control Model (Xu et al. 2013)",
-                  "levin": "Levin et al. 2004 (no learning)"}
-
-
-def _method(methods: tuple[str, ...]) -> Param:
-    return Param("method", "Method", "choice", methods[0],
-                 choices=tuple((m, _METHOD_LABELS[m]) for m in methods),
-                 help="How the strokes spread over the image.")
-
+from . import host_param
 
 _SCRIBBLES = Input("scribbles", help="a layer named 'scribbles' with one colour of strokes per "
                    "region, painted on transparency")
@@ -57,7 +44,7 @@ def _propagator(session: dict, image: np.ndarray, params: dict):
     "again after editing the strokes: it goes on from what it learned.",
     inputs=(IMAGE, _SCRIBBLES),
     params=(
-        _method(METHODS),
+        host_param(SPEC["method"]),
         Param("select_label", "Select region", "int", -1, -1, 255,
               help="Set the selection to this region (0 = first stroke colour); -1 leaves "
                    "the selection as it is."),
@@ -92,7 +79,8 @@ def segment(inputs, params, session, progress):
 def _value_job(name: str, label: str, layer: str, help: str,
                params: tuple[Param, ...] = ()) -> Job:
     return Job(name, label, help, inputs=(IMAGE, _SCRIBBLES, REGION),
-               params=(_method(VALUE_METHODS), *params, SEED), outputs=(Output("layer", layer),),
+               params=(host_param(VALUES["method"]), *params, SEED),
+               outputs=(Output("layer", layer),),
                command=name)
 
 
@@ -132,7 +120,9 @@ def recolor(inputs, params, session, progress):
 _TONE = _value_job(
     "tone", "Tone by Scribbles", "Patina toned",
     "Changes the exposure of each region marked on the 'scribbles' layer.",
-    (Param("exposure", "Exposure per region (EV)", "floats", "1.0, -1.0", *EXPOSURE_RANGE,
+    # One value per stroke colour: a comma-separated list, starting as an example of two.
+    (Param("exposure", VALUES["exposure"].label, "floats", "1.0, -1.0",
+           VALUES["exposure"].low, VALUES["exposure"].high,
            help="One exposure change in stops per stroke colour, in the order the colours "
                 "first appear from the top-left, separated by commas."),))
 
