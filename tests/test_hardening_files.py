@@ -199,12 +199,14 @@ def test_propagation_options_are_input_errors():
             patina.segment(img, strokes, device="cuda")
     for kwargs, match in (({"device": 3}, "device: expected"),
                           ({"device": "tpu"}, "device: expected"),
-                          ({"refine": "no"}, "refine: expected True or False"),
+                          ({"smoothing": "no"}, "smoothing: expected a SmoothingOptions"),
                           ({"method": ["ip"]}, "method: expected one of"),
                           ({"keep": 1}, "keep: expected a sequence of labels"),
                           ({"keep": [5]}, r"keep: expected an integer in \[0, 1\]")):
         with pytest.raises(InputError, match=match):
             patina.recolor(img, strokes, **kwargs)
+    with pytest.raises(InputError, match="refine: expected True or False"):
+        patina.FusionOptions(refine="no")
     floats = patina.Scribbles(strokes.labels.astype(np.float64), strokes.colors)
     with pytest.raises(InputError, match="scribbles: expected integer labels"):
         patina.segment(img, floats)
