@@ -13,6 +13,8 @@ from contextlib import contextmanager
 import torch
 from torch import nn
 
+from ..specs.propagation import LEARNING
+
 __all__ = ["PATCH", "DeepPropNet", "one_thread"]
 
 PATCH = 9  # side of the visual patch p_i (§6.1)
@@ -60,7 +62,7 @@ class DeepPropNet(nn.Module):
     """
 
     def __init__(self, channels: int, n_labels: int, generator: torch.Generator | None = None,
-                 init: str = "lecun"):
+                 init: str = LEARNING["init"].default):
         super().__init__()
         self.init = init
         self.vfe = nn.Sequential(

@@ -133,7 +133,7 @@ def water_stains(
     seed: int | None = 0,
     progress: Progress = None,
     preview: Callable[[np.ndarray], None] | None = None,
-    model: str = "realistic",
+    model: str = SPEC["model"].default,
 ) -> StainResult:
     """Add water-flow stains running down from source lines (thesis chapter 3).
 
@@ -181,7 +181,7 @@ def water_stains(
         (H, W) float32 read-only view (copy it to keep it), so a host can
         show the stain growing: ``stain_layer(density, colour)`` of
         :mod:`patina.stains.render` turns it into a layer.
-    model : {"realistic", "thesis"}, default "realistic"
+    model : {"realistic", "thesis"}
         ``"thesis"``: a faithful reading of §3.2 (uniform emission along the
         sources, one particle size, Eqs. 3.1-3.7 with the thesis's
         simplifications, the load left where a particle stops, the deposit

@@ -71,27 +71,27 @@ class StainParameters:
 
     Parameters
     ----------
-    water_amount : float, in [1, 10000], default 600
+    water_amount : float
         Water Amount: particles emitted per source-line length equal to the
         image's longer side (a line across a square image's width emits this
         many). More particles give more, and more complex, streaks (Fig. 3.3).
         In the realistic model more water also means more drip points
         (their spacing goes as 1 / sqrt(water)), so it wets more of the wall
         rather than darkening it.
-    particle_size : float, in [0.05, 5], default 0.5
+    particle_size : float
         Particle Size: the particle's diameter in percent of the image's
         longer side (a 1024 x 768 image gets 5-pixel particles by default);
         multiplied by rho (Eq. 3.11) under a control mesh (Fig. 3.4).
-    absorptivity : float, in [0, 1], default 0.2
+    absorptivity : float
         Absorptivity k_a of Eq. 3.1: the rate at which a particle's mass
         soaks into the wall. At 1 a particle on a dry wall travels about a
         tenth of the image's longer side (less for lighter droplets); at 0 it flows
         until it leaves the image or meets a terminal line (Fig. 3.5).
-    roughness : float, in [0, 10], default 5
+    roughness : float
         Surface Roughness r of Eqs. 3.5-3.7 (r_max = 10): how strongly the
         luminance variations of the photograph slow and scatter particles;
         larger values collect more deposits in cracks and joints (Fig. 3.6).
-    deposition_amount : float, in [0, 1], default 0.15
+    deposition_amount : float
         Deposition Amount I_D of Eq. 3.4: deposit laid down under a particle
         per step; one particle passing once leaves a density of about
         2 I_D at the centre of its track. Larger values give thicker stains
@@ -99,7 +99,7 @@ class StainParameters:
         drip (``DEPOSIT_SHARE`` of it at the default water amount) and lets the density approach
         ``DENSITY_CAP[0] + DENSITY_CAP[1] * I_D``, so the stain never turns
         into an opaque sheet.
-    resolvability : float, in [0, 1], default 0.3
+    resolvability : float
         Deposition Resolvability k_D of Eqs. 3.3-3.4 (with k_S = 1 - k_D):
         how easily deposits dissolve back into passing water and travel
         on; larger values blur the stain downwards (Fig. 3.8).

@@ -50,12 +50,12 @@ def weather(image: object, roi: object, least: object, most: object, *,
         The region of interest (pixels > 0; the value blends the result in).
     least, most : point (x, y), (N, 2) stroke or (H, W) stroke mask
         The least- and most-weathered samples, inside ``roi``.
-    amount : float in [0, 1], default 0.5
+    amount : float
         Weathering time; 0 returns the input, 1 fully weathers every pixel
         where K_w = 1.
     brush : (H, W) array_like in [0, 1], optional
         Painted weathering factor K_w (white = full speed); default 1.
-    geometric_details : bool, default True
+    geometric_details : bool
         False gives Bandeira and Walter's reflectance-only result.
     sample_rect, params, seed, progress
         See :class:`WeatheringSession`.
@@ -63,6 +63,9 @@ def weather(image: object, roi: object, least: object, most: object, *,
 spread
         The fields of :class:`WeatheringParameters`; each one given overrides
         that field of ``params`` (None keeps it).
+
+    The defaults and ranges of ``amount`` and the fields are those of
+    :mod:`patina.specs.weathering` (docs/parameters.md).
 
     Returns
     -------
@@ -153,7 +156,7 @@ def weathering_transfer(image: object, roi: object, exemplar: object, exemplar_r
     least, most : samples in the target, optional
         The target's own degree map; without them the target counts as
         unweathered (degree 0).
-    amount : float in [0, 1], default 0
+    amount : float
         Weathering time added on top of the initial degrees.
     synthesize_degree : bool, optional
         Use the exemplar's degree map, synthesised (Ashikhmin) to the

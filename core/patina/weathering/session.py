@@ -211,7 +211,7 @@ class WeatheringSession:
         The least- and the most-weathered sample: a point (x, y) (its 5 x 5
         window is averaged), an (N, 2) polyline of (x, y) points (the stroke's
         pixels are averaged) or an H x W mask of stroke pixels; inside ``roi``.
-    geometric_details : bool, default True
+    geometric_details : bool
         Add and remove fine shading (Eqs. 4.4-4.5). False: Bandeira and
         Walter's method, which changes reflectance only.
     sample_rect : 'auto', None or (x0, y0, x1, y1)
@@ -390,7 +390,7 @@ class WeatheringSession:
 
         Parameters
         ----------
-        amount : float in [0, 1]
+        amount : float
             Weathering time: 0 leaves the image as it is, 1 takes every pixel
             with K_w = 1 to degree 1 (0 when deweathering).
         mode : 'weather' or 'deweather'
