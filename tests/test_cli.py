@@ -128,12 +128,13 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, monke
 
 def test_exported_members():
     assert patina.__all__ == [
-        "__version__", "Cancelled", "colorize", "deweather", "errors", "image", "InputError",
-        "inputs", "MattingParameters", "parse_polyline", "PatinaError", "progress", "Propagator",
-        "read_mask", "read_paths", "read_scribbles", "recolor", "reflection_matte",
-        "ReflectionMatte", "ReflectionObject", "Scribbles", "segment", "Segmentation",
-        "StainParameters", "StainResult", "tone", "validate", "water_stains", "weather",
-        "weathering_transfer", "WeatheringParameters", "WeatheringResult", "WeatheringSession"]
+        "__version__", "Cancelled", "colorize", "deweather", "errors", "EstimationOptions",
+        "FusionOptions", "image", "InputError", "inputs", "LearningOptions", "MattingParameters",
+        "parse_polyline", "PatinaError", "progress", "Propagator", "read_mask", "read_paths",
+        "read_scribbles", "recolor", "reflection_matte", "ReflectionMatte", "ReflectionObject",
+        "Scribbles", "segment", "Segmentation", "SmoothingOptions", "StainParameters",
+        "StainResult", "tone", "validate", "water_stains", "weather", "weathering_transfer",
+        "WeatheringParameters", "WeatheringResult", "WeatheringSession"]
     for name in patina.__all__:
         assert getattr(patina, name) is not None
     assert set(patina.__all__) <= set(dir(patina))
@@ -144,3 +145,24 @@ def test_input_error_message_names_argument_expected_and_given():
     err = patina.InputError("mask", "an H x W mask", np.zeros((2, 3, 4)))
     assert str(err) == "mask: expected an H x W mask, got an array of shape (2, 3, 4) and dtype " \
                        "float64"
+
+
+def test_the_parser_is_built_without_importing_the_methods():
+    """``patina --version`` and ``patina COMMAND --help`` import no numpy, torch or numba:
+    the parser comes from the specs (time them with ``python -X importtime``)."""
+    import subprocess
+    import sys
+
+    probe = ("import sys; from patina.cli import build_parser; build_parser(); "
+             "print(sorted(m for m in ('numpy', 'torch', 'numba', 'cv2', 'scipy', 'PIL', "
+             "'patina.stains', 'patina.weathering', 'patina.reflection', 'patina.propagation')"
+             " if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True, timeout=60)
+    assert out.stdout.strip() == "[]"
+    for argv in (["--version"], ["segment", "--help"], ["stains", "--help"]):
+        run = subprocess.run([sys.executable, "-X", "importtime", "-m", "patina", *argv],
+                             capture_output=True, text=True, timeout=60)
+        assert run.returncode == 0
+        imported = {line.split("|")[-1].strip() for line in run.stderr.splitlines()}
+        assert not imported & {"numpy", "torch", "numba", "cv2"}, argv

@@ -9,23 +9,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from ..validate import check_number
+from ..specs.stains import SPEC, USER_PARAMETERS
+from ..validate import check_parameters
 
-__all__ = ["MODELS", "RANGES", "StainParameters"]
+__all__ = ["MODELS", "RANGES", "SPEC", "StainParameters"]
 
 # "realistic" (default): the thesis's model with the extensions of :mod:`.simulate`;
 # "thesis": a faithful reading of §3.2 (Eqs. 3.1-3.11) and nothing more.
-MODELS = ("realistic", "thesis")
+MODELS = SPEC["model"].values()
 
-# name -> (low, high) of each user parameter (inclusive).
-RANGES: dict[str, tuple[float, float]] = {
-    "water_amount": (1.0, 10000.0),
-    "particle_size": (0.05, 5.0),
-    "absorptivity": (0.0, 1.0),
-    "roughness": (0.0, 10.0),
-    "deposition_amount": (0.0, 1.0),
-    "resolvability": (0.0, 1.0),
-}
+# name -> (low, high) of each user parameter (inclusive), from the spec.
+RANGES: dict[str, tuple[float, float]] = {name: (SPEC[name].low, SPEC[name].high)
+                                          for name in USER_PARAMETERS}
 
 # Fixed constants of the model (not user parameters; the thesis does not give values).
 ROUGHNESS_MAX = RANGES["roughness"][1]  # r_max of Eqs. 3.6-3.7
@@ -72,29 +67,31 @@ VARIATION_BLUR = 0.6     # ... after a Gaussian blur of this many particle radii
 class StainParameters:
     """The six parameters of the water-flow stain simulation (thesis §3.1.2).
 
+    Their defaults and ranges are those of :mod:`patina.specs.stains`.
+
     Parameters
     ----------
-    water_amount : float, in [1, 10000], default 600
+    water_amount : float
         Water Amount: particles emitted per source-line length equal to the
         image's longer side (a line across a square image's width emits this
         many). More particles give more, and more complex, streaks (Fig. 3.3).
         In the realistic model more water also means more drip points
         (their spacing goes as 1 / sqrt(water)), so it wets more of the wall
         rather than darkening it.
-    particle_size : float, in [0.05, 5], default 0.5
+    particle_size : float
         Particle Size: the particle's diameter in percent of the image's
         longer side (a 1024 x 768 image gets 5-pixel particles by default);
         multiplied by rho (Eq. 3.11) under a control mesh (Fig. 3.4).
-    absorptivity : float, in [0, 1], default 0.2
+    absorptivity : float
         Absorptivity k_a of Eq. 3.1: the rate at which a particle's mass
         soaks into the wall. At 1 a particle on a dry wall travels about a
         tenth of the image's longer side (less for lighter droplets); at 0 it flows
         until it leaves the image or meets a terminal line (Fig. 3.5).
-    roughness : float, in [0, 10], default 5
+    roughness : float
         Surface Roughness r of Eqs. 3.5-3.7 (r_max = 10): how strongly the
         luminance variations of the photograph slow and scatter particles;
         larger values collect more deposits in cracks and joints (Fig. 3.6).
-    deposition_amount : float, in [0, 1], default 0.15
+    deposition_amount : float
         Deposition Amount I_D of Eq. 3.4: deposit laid down under a particle
         per step; one particle passing once leaves a density of about
         2 I_D at the centre of its track. Larger values give thicker stains
@@ -102,21 +99,20 @@ class StainParameters:
         drip (``DEPOSIT_SHARE`` of it at the default water amount) and lets the density approach
         ``DENSITY_CAP[0] + DENSITY_CAP[1] * I_D``, so the stain never turns
         into an opaque sheet.
-    resolvability : float, in [0, 1], default 0.3
+    resolvability : float
         Deposition Resolvability k_D of Eqs. 3.3-3.4 (with k_S = 1 - k_D):
         how easily deposits dissolve back into passing water and travel
         on; larger values blur the stain downwards (Fig. 3.8).
     """
 
-    water_amount: float = 600.0
-    particle_size: float = 0.5
-    absorptivity: float = 0.2
-    roughness: float = 5.0
-    deposition_amount: float = 0.15
-    resolvability: float = 0.3
+    water_amount: float = SPEC["water_amount"].default
+    particle_size: float = SPEC["particle_size"].default
+    absorptivity: float = SPEC["absorptivity"].default
+    roughness: float = SPEC["roughness"].default
+    deposition_amount: float = SPEC["deposition_amount"].default
+    resolvability: float = SPEC["resolvability"].default
 
     def __post_init__(self) -> None:
-        for field in fields(self):
-            low, high = RANGES[field.name]
-            value = check_number(getattr(self, field.name), field.name, low, high)
-            object.__setattr__(self, field.name, value)
+        checked = check_parameters(SPEC, {f.name: getattr(self, f.name) for f in fields(self)})
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
