@@ -227,6 +227,28 @@ def test_interactive_run_shows_the_dialog_and_cancel_changes_nothing(gimp):
     assert cases.state(image) == before
 
 
+def test_a_switch_greys_the_parameters_it_leaves_unused(gimp):
+    """Reflection Matte's dialog: the water colour follows "Estimate the water colour" and
+    the wave filter size "Flat water" (each greyed while its switch is on)."""
+    import gimp_cases as cases
+    from gi.repository import GimpUi
+
+    image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
+    procedure = gimp.get_pdb().lookup_procedure("patina-reflection-matte")
+    config = procedure.create_config()
+    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    GimpUi.ANSWER, GimpUi.BOUND[:] = False, []
+    try:
+        procedure.run(config)
+    finally:
+        GimpUi.ANSWER = True
+    assert sorted(GimpUi.BOUND) == [
+        ("Patina: Reflection Matte", "kernel", True, "flat", True),
+        ("Patina: Reflection Matte", "transmission", True, "estimate-transmission", True)]
+
+
 def test_bridge_mode_gives_the_core_result(gimp, plugin, tmp_path, monkeypatch):
     """In a GIMP whose Python lacks the core, jobs go to the Python in the plug-in's config."""
     import gimp_cases as cases

@@ -92,7 +92,7 @@ def test_check_params_converts_and_rejects():
         with pytest.raises(JobError, match=match):
             check_params(tone, bad)
     stains = JOBS["water_stains"]
-    with pytest.raises(JobError, match="Absorptivity: expected a value from 0 to 1"):
+    with pytest.raises(JobError, match="Wall absorbency: expected a value from 0 to 1"):
         check_params(stains, {"absorptivity": 1.5})
     with pytest.raises(JobError, match="three values"):
         check_params(stains, {"color": [1, 0]})

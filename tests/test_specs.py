@@ -205,12 +205,15 @@ def test_job_parameters_come_from_the_specs():
     stains = JOBS["water_stains"]
     for p in stains_spec.SPEC.select(stains_spec.USER_PARAMETERS):
         param = stains.param(p.name)
-        assert (param.default, param.low, param.high, param.label, param.help) == \
-            (p.default, p.low, p.high, p.label, p.help)
+        assert (param.default, param.low, param.high, param.help) == \
+            (p.default, p.low, p.high, p.help)
+        # The dialog's label carries the unit: "Drop size (%)".
+        assert param.label == (f"{p.label} ({p.unit})" if p.unit else p.label)
     matte = JOBS["reflection_matte"]
     gradient = reflection_spec.SPEC["gradient_min"]
     assert matte.param("gradient_min").low == gradient.low + gradient.step
     assert json.loads(json.dumps(matte.param("kernel").default)) == 0  # 0: from the waves
+    assert matte.param("kernel").label == "Wave filter size (px, 0: from the waves)"
 
 
 def test_the_methods_defaults_are_the_specs():

@@ -16,10 +16,10 @@ import traceback
 
 from krita import Krita
 from PyQt5.QtCore import QTimer
-from PyQt5.QtWidgets import QApplication, QWidget
+from PyQt5.QtWidgets import QApplication, QCheckBox, QWidget
 
 #: The entries to click, by the job they open.
-CLICKS = ("segment", "water_stains")
+CLICKS = ("segment", "reflection_matte", "water_stains")
 
 
 def _submenu(actions, name):
@@ -48,7 +48,20 @@ def click(window, job):
                 for w in docker.fields.findChildren(QWidget)
                 if docker.form.labelForField(w) is not None
                 and w.height() < w.minimumSizeHint().height()]
+    fields = [w for w in docker.fields.findChildren(QWidget)
+              if docker.form.labelForField(w) is not None]
+
+    def disabled():
+        return [docker.form.labelForField(w).text() for w in fields if not w.isEnabled()]
+
+    switches = [w for w in fields if isinstance(w, QCheckBox)]
+    greyed = [disabled()]
+    for switch in switches:  # each switch flipped, then back
+        switch.toggle()
+        greyed.append(disabled())
+        switch.toggle()
     return {"job": job, "label": entry.text(), "shown": docker.jobs.currentData(),
+            "greyed": greyed,
             "visible": docker.isVisible(), "status": docker.status.text(),
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,

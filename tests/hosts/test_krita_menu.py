@@ -12,7 +12,7 @@ from PIL import Image
 from root import Root, build
 
 PHOTO = "/tmp/patina-menu-photo.png"
-CLICKS = ("segment", "water_stains")
+CLICKS = ("segment", "reflection_matte", "water_stains")
 
 
 @pytest.fixture(scope="module")
@@ -48,3 +48,10 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
         assert clicked["window"][1] <= clicked["screen"][1], clicked
         assert clicked["run_bottom"] < clicked["screen"][1], clicked
         assert clicked["squashed"] == [], clicked
+    # A switch greys the field it leaves unused: the water colour while it is estimated,
+    # the wave filter size for flat water (Reflection Matte's two switches flipped in turn).
+    matte = [c for c in report["windows"] if c["job"] == "reflection_matte"]
+    assert matte and all(c["greyed"] == [["Water colour"], ["Wave filter size (px, 0: from "
+                                          "the waves)", "Water colour"], []] for c in matte), matte
+    assert all(c["greyed"] == [[]] * len(c["greyed"]) for c in report["windows"]
+               if c["job"] != "reflection_matte")

@@ -75,6 +75,9 @@ class Param:
         The values of a ``choice`` parameter with what the dialog shows.
     help : str
         One sentence for the tooltip.
+    unless : str
+        The name of a ``bool`` parameter of the same job that, while true, leaves this
+        one unused: a dialog greys this one then (Flat water: no wave filter size).
     """
 
     name: str
@@ -85,6 +88,7 @@ class Param:
     high: float | None = None
     choices: tuple[tuple[str, str], ...] = ()
     help: str = ""
+    unless: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in PARAM_KINDS:
@@ -216,6 +220,13 @@ class Job:
     params: tuple[Param, ...] = ()
     outputs: tuple[Output, ...] = ()
     command: str = ""
+
+    def __post_init__(self) -> None:
+        bools = {p.name for p in self.params if p.kind == "bool"}
+        for p in self.params:
+            if p.unless and p.unless not in bools:
+                raise ValueError(f"Job {self.name}: {p.name}'s unless={p.unless!r} names no "
+                                 "bool parameter of the job")
 
     def input(self, role: str) -> Input | None:
         """The first input with this role, or None."""

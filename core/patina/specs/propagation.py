@@ -17,7 +17,7 @@ from dataclasses import replace
 from . import Parameter, Spec
 
 #: The propagation methods, with what a dialog shows for each.
-METHODS = (("deepprop", "DeepProp (learned, thesis ch. 6)"),
+METHODS = (("deepprop", "Learned from the strokes (DeepProp)"),
            ("ip", "Instant Propagation (Li et al. 2010)"),
            ("scm", "Sparse Control Model (Xu et al. 2013)"))
 _METHOD = Parameter("method", "choice", "deepprop", choices=METHODS, label="Method",

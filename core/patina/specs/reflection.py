@@ -23,7 +23,7 @@ SPEC = Spec("reflection_matte", "Reflection matte (`patina.reflection_matte`, "
     Parameter("flat", "bool", False, label="Flat water",
               help="Mirror-calm water: no wave filter, the alpha stays smooth."),
     Parameter("kernel", "int", None, 3, 99, odd=True, auto="from the waves", unit="px",
-              label="Wave filter size (0: from the waves)", symbol="K, Eq. 5.12", metavar="K",
+              label="Wave filter size", symbol="K, Eq. 5.12", metavar="K",
               help="Size of the wave filter, about one wavelength of the waves."),
     Parameter("sigma", "float", 0.01, 0.0, 10.0, low_open=True, unit="rad^2",
               cli="", label="Angle weight", symbol="sigma, Eq. 5.13",

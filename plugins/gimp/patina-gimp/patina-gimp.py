@@ -385,6 +385,10 @@ class Patina(Gimp.PlugIn):
             GimpUi.init(procedure.get_name())
             dialog = GimpUi.ProcedureDialog.new(procedure, config, f"Patina: {job.label}")
             dialog.fill(None)
+            for param in job.params:  # greyed while its switch makes it unused
+                if param.unless:
+                    dialog.set_sensitive(hosts.property_name(param), True, config,
+                                         hosts.property_name(job.param(param.unless)), True)
             accepted = dialog.run()
             dialog.destroy()
             if not accepted:

@@ -171,10 +171,17 @@ class PatinaDocker(DockWidget):
         while self.form.rowCount():
             self.form.removeRow(0)
         self._readers = {}
+        widgets = {}
         for param in job.params:
             widget, read = make_field(param)
             self.form.addRow(param.label, widget)
             self._readers[param.name] = read
+            widgets[param.name] = widget
+        for param in job.params:  # greyed while its switch makes it unused
+            if param.unless:
+                switch, widget = widgets[param.unless], widgets[param.name]
+                widget.setEnabled(not switch.isChecked())
+                switch.toggled.connect(lambda on, w=widget: w.setEnabled(not on))
 
     def values(self) -> dict:
         """The parameters as the fields show them."""

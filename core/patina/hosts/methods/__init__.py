@@ -31,7 +31,8 @@ def host_param(p: Parameter) -> Param:
     """The dialog parameter of a spec's parameter.
 
     An open end shows as ``end + step`` (a dialog's range is closed); an ``int``
-    whose default is None (chosen by the method) shows 0 for it.
+    whose default is None (chosen by the method) shows 0 for it. The label carries the
+    unit and what 0 means there: "Wave filter size (px, 0: from the waves)".
     """
     if p.kind == "color":  # RGB in [0, 1], from a hex text as the core reads it
         from ...validate import parse_color
@@ -44,10 +45,12 @@ def host_param(p: Parameter) -> Param:
         return Param(p.name, p.label, "bool", p.default, help=p.help)
     low = p.low + p.step if p.low_open else p.low
     high = p.high - p.step if p.high_open else p.high
-    default = p.default
+    default, notes = p.default, [p.unit] if p.unit else []
     if default is None:
         low, default = 0, 0
-    return Param(p.name, p.label, p.kind, default, low, high, help=p.help)
+        notes.append(f"0: {p.auto}")
+    label = f"{p.label} ({', '.join(notes)})" if notes else p.label
+    return Param(p.name, label, p.kind, default, low, high, help=p.help)
 
 
 def job_params(spec: Spec, names: Iterable[str] | None = None) -> tuple[Param, ...]:

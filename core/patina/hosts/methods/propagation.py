@@ -48,9 +48,9 @@ def _propagator(session: dict, image: np.ndarray, params: dict):
     inputs=(IMAGE, _SCRIBBLES),
     params=(
         host_param(SPEC["method"]),
-        Param("select_label", "Select region", "int", -1, -1, 255,
-              help="Set the selection to this region (0 = first stroke colour); -1 leaves "
-                   "the selection as it is."),
+        Param("select_label", "Select region (-1: none)", "int", -1, -1, 255,
+              help="Set the selection to this region: 0 the first stroke colour, 1 the "
+                   "second, ...; -1 leaves the selection as it is."),
         SEED,
     ),
     outputs=(_REGIONS, Output("selection", help="the chosen region, when Select region >= 0")),

@@ -39,12 +39,14 @@ COMPOSITE = Output("layer", "Patina reflection composite",
             Input("scribbles", help="a layer named 'scribbles': a green stroke on a real "
                   "object, a red stroke on its reflection")),
     params=(
-        *job_params(SPEC, ("ior", "flat", "kernel")),
+        *job_params(SPEC, ("ior", "flat")),
+        replace(host_param(SPEC["kernel"]), unless="flat"),  # flat water: no wave filter
         # The core estimates T when it is None: a dialog has a switch for that, and a
         # colour to start from when it is off (a dark blue-grey water).
         Param("estimate_transmission", "Estimate the water colour", "bool", True,
               help="Off: use the colour below (pick it from the near water)."),
-        host_param(replace(SPEC["transmission"], default=(0.1, 0.15, 0.2))),
+        replace(host_param(replace(SPEC["transmission"], default=(0.1, 0.15, 0.2))),
+                unless="estimate_transmission"),
         *job_params(SPEC, ("gradient_min",)),
     ),
     outputs=(ALPHA, REFLECTION, TRANSMISSION, _MATTE_OUT),
