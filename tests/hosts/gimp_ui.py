@@ -51,7 +51,7 @@ def undo_case(out_path, ready_path):
         json.dump(report, f)
 
 
-def dialog_case(ready_path):
+def dialog_case(ready_path, procedure_name="patina-water-stains"):
     image, layer = cases.make_image("cement_blocks", (640, 480), (640, 480), (0, 0))
     for name, points in (("source", [(120, 90), (520, 90)]),
                          ("terminal", [(60, 400), (600, 400)])):
@@ -61,12 +61,13 @@ def dialog_case(ready_path):
     Gimp.displays_flush()
     with open(ready_path, "w") as f:
         f.write("ready")
-    procedure = Gimp.get_pdb().lookup_procedure("patina-water-stains")
+    procedure = Gimp.get_pdb().lookup_procedure(procedure_name)
     config = procedure.create_config()
     config.set_property("run-mode", Gimp.RunMode.INTERACTIVE)
     config.set_property("image", image)
     config.set_core_object_array("drawables", [layer])
-    config.set_property("color", cases.color(cases.STAIN))  # GIMP 3.0 sends callers black
+    if procedure_name == "patina-water-stains":
+        config.set_property("color", cases.color(cases.STAIN))  # GIMP 3.0 sends callers black
     procedure.run(config)
 
 

@@ -34,7 +34,8 @@ def click(window, job):
     import patina_krita
 
     docker = patina_krita.docker(window)
-    docker.status.setText("Earlier Job: not run")  # as a failed run of another job leaves it
+    docker.choose(next(name for name in CLICKS if name != job))  # another job shown first,
+    docker.status.setText("Earlier Job: not run")  # as a failed run of it leaves the status
     entry.trigger()
     for _ in range(3):  # the new rows are laid out over a few passes of the event loop
         QApplication.processEvents()

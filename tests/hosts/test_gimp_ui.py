@@ -120,3 +120,19 @@ def test_cancel_in_the_status_bar_stops_the_work(root, mode):
     assert report["unchanged"], report
     assert stopped, "the session process is still at work (or gone) after Cancel"
     assert "Segment by Scribbles was cancelled" in log, log[-2000:]  # its progress raised
+
+
+def test_a_dialog_with_switches_opens(root):
+    """Reflection Matte's dialog binds its water colour and wave filter size to their
+    switches (GimpUi.ProcedureDialog.set_sensitive) and opens; Escape cancels it."""
+    ready = "/tmp/patina-ui-ready"
+    code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', 'patina-reflection-matte')"
+    with gimp_ui(root, code, ready) as display:
+        dialog = display.window("Patina: Reflection Matte", timeout=90)
+        shot = os.environ.get("PATINA_GIMP_DIALOG_SHOT")
+        if shot:
+            time.sleep(1.0)
+            display.run("scrot", "-o", shot)
+        display.key(dialog, "Escape")
+    log = root.host_path(GIMP_LOG).read_text(errors="replace")
+    assert "Traceback" not in log, log[-4000:]
