@@ -178,10 +178,16 @@ def test_messages_name_the_cli_option(inputs, tmp_path):
                       "--water-amount", "nan", "--out", str(tmp_path / "o.png")])
     assert (code, err) == (2, "patina stains: error: --water-amount: expected a number, got "
                               "nan\n")
+    # A source line leaving the image is clipped at it (as terminal lines are); one wholly
+    # outside it is refused.
     code, err = _run(["stains", str(inputs / "wall.png"), "--source", "1,2 99,2",
+                      "--out", str(tmp_path / "clipped.png")])
+    assert code == 0, err
+    (tmp_path / "clipped.png").unlink()  # the rest of this test writes nothing
+    code, err = _run(["stains", str(inputs / "wall.png"), "--source", "50,2 99,2",
                       "--out", str(tmp_path / "o.png")])
     assert code == 2 and err.startswith("patina stains: error: --source: expected a line "
-                                        "inside the 16 x 16 image"), err
+                                        "crossing the 16 x 16 image"), err
     code, err = _run(["tone", str(inputs / "photo.png"), "--scribbles", str(inputs /
                       "wall.png"), "--exposure", "1", "--out", str(tmp_path / "o.png")])
     assert code == 2 and err.startswith("patina tone: error: --scribbles: expected an RGBA"), err

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 import patina
-from patina.bridge import svg_strokes
 from patina.commands import _host_krita as install_plugin
 from patina.errors import InputError
 from patina.hosts import JOBS, JobError, action_name, read_config
+from patina.hosts.run import svg_strokes
 
 PLUGIN = Path(__file__).resolve().parents[1] / "plugins" / "krita"
 

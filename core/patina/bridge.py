@@ -12,7 +12,7 @@ per ``run FOLDER`` line on stdin, each answered as ``run`` answers, keeps the
 jobs' sessions (:mod:`patina.hosts.run`) between them, stops the job in
 progress on a ``cancel`` line and exits when stdin closes. A ``paths FOLDER``
 line turns the SVG texts in ``FOLDER/paths.json`` into strokes in
-``FOLDER/strokes.json`` (:func:`svg_strokes`), answered ``done`` or ``error
+``FOLDER/strokes.json`` (:func:`patina.hosts.run.svg_strokes`), answered ``done`` or ``error
 MESSAGE``: a host whose vector shapes come as SVG (Krita) reads them with the
 core's reader in the same process, even when its own Python cannot import the
 core. With ``--socket``
@@ -53,8 +53,9 @@ from . import __version__
 from .errors import Cancelled
 from .hosts import JobCancelled, JobError, load_request, progress_line, run_job, save_result
 from .hosts.remote import PATHS_FILE, STROKES_FILE
+from .hosts.run import svg_strokes
 
-__all__ = ["detached", "main", "paths_folder", "run_folder", "serve", "serve_socket", "svg_strokes"]
+__all__ = ["detached", "main", "paths_folder", "run_folder", "serve", "serve_socket"]
 
 
 class _Events:
@@ -133,7 +134,7 @@ def paths_folder(folder: str, events: _Events) -> int:
     """Read the SVG texts in ``folder`` and write their strokes, saying ``done`` or ``error``.
 
     ``FOLDER/paths.json`` holds ``{"version": ..., "svgs": [SVG text, ...]}``;
-    ``FOLDER/strokes.json`` gets :func:`svg_strokes` of them. Returns 0, 2 for an
+    ``FOLDER/strokes.json`` gets :func:`patina.hosts.run.svg_strokes` of them. Returns 0, 2 for an
     error in the input, 1 for anything else (traceback on stderr).
     """
     def job() -> None:
@@ -271,38 +272,6 @@ def detached(serve: Callable[[], int], path: Path, poll: float = 0.05) -> int:
         if path.exists():
             return 0
         time.sleep(poll)
-
-
-def svg_strokes(svgs: list[str]) -> list[list[tuple[list, list, bool]]]:
-    """The strokes of each SVG text as (polyline, anchors, closed), in its user units.
-
-    Polylines follow the curves within 0.25 units (:func:`patina.inputs.read_paths`);
-    anchors are the ends of the segments, the points the user placed. A closed
-    stroke's polyline ends with its first point, its anchors do not repeat it.
-
-    Raises
-    ------
-    JobError
-        An SVG text the reader refuses (its message).
-    """
-    from .errors import InputError
-    from .inputs import read_paths
-
-    result = []
-    for svg in svgs:
-        try:
-            lines = [line for group in read_paths(svg).values() for line in group]
-            corners = [line for group in read_paths(svg, tolerance=1e12).values()
-                       for line in group]
-        except InputError as err:
-            raise JobError(f"a vector shape Patina cannot read: {err}") from None
-        strokes = []
-        for line, anchors in zip(lines, corners, strict=True):
-            closed = len(line) > 2 and bool((line[0] == line[-1]).all())
-            strokes.append((line.tolist(), (anchors[:-1] if closed else anchors).tolist(),
-                            closed))
-        result.append(strokes)
-    return result
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -208,7 +208,7 @@ class Bridge:
 
     def paths(self, svgs: list[str]) -> list[list[tuple[list, list, bool]]]:
         """The strokes of each SVG text, read by the bridge's core
-        (:func:`patina.bridge.svg_strokes`: per text, a list of (polyline, anchors, closed)).
+        (:func:`patina.hosts.run.svg_strokes`: per text, a list of (polyline, anchors, closed)).
 
         Raises
         ------

@@ -41,7 +41,7 @@ from .protocol import JobCancelled, JobError, Raster, Request, Result
 from .roles import ROLES, check_params
 
 __all__ = ["MAX_SESSIONS", "clear_sessions", "fingerprint", "from_array", "pack_file",
-           "run_job", "session", "to_array", "unpack_file", "within_region"]
+           "run_job", "session", "svg_strokes", "to_array", "unpack_file", "within_region"]
 
 _DTYPES = {"<f4": np.float32, "<f8": np.float64, "|u1": np.uint8, "<u2": np.uint16}
 #: Sessions kept at once (least recently used dropped first): each may hold a model.
@@ -184,3 +184,35 @@ def run_job(request: Request, progress: Progress = None) -> Result:
             raise JobError(f"{job.label}: {err}") from None
         raise
     return _result(job, outputs, arrays["image"].shape[:2], request)
+
+
+def svg_strokes(svgs: list[str]) -> list[list[tuple[list, list, bool]]]:
+    """The strokes of each SVG text as (polyline, anchors, closed), in its user units.
+
+    Polylines follow the curves within 0.25 units (:func:`patina.inputs.read_paths`);
+    anchors are the ends of the segments, the points the user placed. A closed
+    stroke's polyline ends with its first point, its anchors do not repeat it.
+
+    Raises
+    ------
+    JobError
+        An SVG text the reader refuses (its message).
+    """
+    from ..errors import InputError
+    from ..inputs import read_paths
+
+    result = []
+    for svg in svgs:
+        try:
+            lines = [line for group in read_paths(svg).values() for line in group]
+            corners = [line for group in read_paths(svg, tolerance=1e12).values()
+                       for line in group]
+        except InputError as err:
+            raise JobError(f"a vector shape Patina cannot read: {err}") from None
+        strokes = []
+        for line, anchors in zip(lines, corners, strict=True):
+            closed = len(line) > 2 and bool((line[0] == line[-1]).all())
+            strokes.append((line.tolist(), (anchors[:-1] if closed else anchors).tolist(),
+                            closed))
+        result.append(strokes)
+    return result

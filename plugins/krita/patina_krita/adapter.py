@@ -216,7 +216,7 @@ def svg_strokes(svgs: list[str]) -> list[list[tuple[list, list, bool]]]:
     In bridge mode the session's kept bridge process reads them, the one that runs the jobs.
     """
     if run_job is not None:
-        from patina.bridge import svg_strokes as read
+        from patina.hosts.run import svg_strokes as read
 
         return read(svgs)
     return _bridge().paths(svgs)
