@@ -273,8 +273,10 @@ def test_transfer_brings_the_exemplars_rust(plate, roi):
     full = patina.weathering_transfer(target, target_roi, plate, roi, LEAST, MOST, amount=1.0)
     # Fully weathered, the target looks like the exemplar's most weathered pixels (degree 1).
     rust = patina.image.rgb_to_lab(full.image)[inside].mean(0)
-    most = patina.weather(plate, roi, LEAST, MOST).initial_degree == 1
-    exemplar_rust = patina.image.rgb_to_lab(plate)[most].mean(0)
+    # The exemplar keeps Bandeira and Walter's degrees (their stages feed the transfer).
+    exemplar = WeatheringSession.transfer(target, target_roi, plate, roi, LEAST, MOST)._exemplar
+    y0, y1, x0, x1 = exemplar.window
+    exemplar_rust = patina.image.rgb_to_lab(plate[y0:y1, x0:x1])[exemplar.degree == 1].mean(0)
     assert np.linalg.norm(rust - exemplar_rust) < 5.0
     np.testing.assert_array_equal(full.image[~inside], target[~inside])
 

@@ -18,14 +18,20 @@ from scipy import ndimage
 
 from ..errors import InputError
 
-__all__ = ["AppearanceMap", "degree_map", "like_the_samples", "region_mask", "sample_color",
-           "sample_pixels"]
+__all__ = ["AppearanceMap", "degree_map", "like_the_samples", "material_degree", "region_mask",
+           "sample_color", "sample_pixels"]
 
 # Two samples closer than this (Delta E, after the luminance weight) are "the same colour".
 MIN_SAMPLE_DISTANCE = 2.0
 POINT_RADIUS = 2  # a picked point averages the region's pixels in its 5 x 5 window
 POINT_TOLERANCE = 10.0  # ... those within this Delta E of the picked pixel
 MAP_DISTANCE = 0.5  # the appearance map's pixels: this far from the samples' line, at most
+# Two materials (issue 21): the boundary band's half-width, the share of the region's pixels
+# outside it that may look intermediate before the photo counts as holding stages, and the
+# ridge (in Lab units squared) added to each material's covariance.
+BAND = 2
+STAGES = 0.05
+RIDGE = 1.0
 
 
 def region_mask(roi: np.ndarray, name: str = "roi") -> np.ndarray:
@@ -136,6 +142,63 @@ def like_the_samples(lab: np.ndarray, least: np.ndarray, most: np.ndarray, *,
     return np.linalg.norm(offset, axis=-1) <= MAP_DISTANCE * np.linalg.norm(axis)
 
 
+def _log_likelihoods(features: np.ndarray, classes: list[np.ndarray]) -> list[np.ndarray]:
+    """Each class's Gaussian log-likelihood (full covariance, ridged) of every pixel."""
+    out = []
+    for pixels in classes:
+        values = features[pixels]
+        mean = values.mean(axis=0)
+        cov = np.cov(values.T) + RIDGE * np.eye(3)
+        centred = features - mean
+        maha = np.einsum("...i,ij,...j->...", centred, np.linalg.inv(cov), centred)
+        out.append(-0.5 * maha - 0.5 * np.log(np.linalg.det(cov)))
+    return out
+
+
+def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
+                    luminance_weight: float) -> tuple[np.ndarray, bool]:
+    """The degree of a surface of two materials, from the material and not the shading.
+
+    Bandeira and Walter's degree is a pixel's place between the two sample
+    colours (:func:`degree_map`), which suits a photo that holds every stage
+    between them (lichen on bark, a rusting gear). On one clean material with
+    one weathered spot it reads shading as weathering: a groove's or a shadow's
+    darker paint lies part-way towards dark rust, and so do the rust's own
+    pits, so W_l of those degrees (Eq. 4.1) is the darkest paint and rust and
+    growing rust rings itself with them (issue 21). Here each material is a
+    Gaussian in the weighted L*a*b* (its own spread of shading and texture),
+    fitted from the projection's two halves and refitted three times; a
+    pixel's degree is its material (0 or 1) and, within ``BAND`` pixels of the
+    boundary between them, the boundary's own blend (the labels blurred by one
+    pixel), so that the appearance map's intermediate degrees are the photo's
+    own boundary pixels.
+
+    Returns ``(degree, True)``, or ``(degree, False)`` unchanged where the photo
+    holds intermediate stages: more than ``STAGES`` of the region's pixels away
+    from the boundary look intermediate (projected between 0.25 and 0.75, or
+    of an uncertain material), or one material has under 16 pixels.
+    """
+    weathered = region & (degree >= 0.5)
+    if weathered.sum() < 16 or (region & ~weathered).sum() < 16:
+        return degree, False
+    features = lab.astype(np.float64) * np.array([luminance_weight, 1.0, 1.0])
+    for _ in range(3):
+        clean_ll, weathered_ll = _log_likelihoods(features, [region & ~weathered, weathered])
+        posterior = 1.0 / (1.0 + np.exp(np.clip(clean_ll - weathered_ll, -50.0, 50.0)))
+        weathered = region & (posterior >= 0.5)
+        if weathered.sum() < 16 or (region & ~weathered).sum() < 16:
+            return degree, False
+    band = region & ndimage.binary_dilation(weathered, iterations=BAND) \
+        & ndimage.binary_dilation(region & ~weathered, iterations=BAND)
+    inner = region & ~band
+    intermediate = inner & (((degree > 0.25) & (degree < 0.75))
+                            | ((posterior > 0.05) & (posterior < 0.95)))
+    if intermediate.sum() > STAGES * region.sum():
+        return degree, False
+    blend = ndimage.gaussian_filter(weathered.astype(np.float32), 1.0)
+    return np.where(band, blend, weathered).astype(np.float32), True
+
+
 @dataclass(frozen=True)
 class AppearanceMap:
     """Mean L*a*b* of a region's pixels per weathering degree (§4.1).
@@ -151,9 +214,14 @@ class AppearanceMap:
     table: np.ndarray
 
     @classmethod
-    def build(cls, lab: np.ndarray, degree: np.ndarray, region: np.ndarray, bins: int
-              ) -> AppearanceMap:
-        """The map from the region's pixels (``lab``, ``degree`` of the same shape)."""
+    def build(cls, lab: np.ndarray, degree: np.ndarray, region: np.ndarray, bins: int, *,
+              robust: bool = False) -> AppearanceMap:
+        """The map from the region's pixels (``lab``, ``degree`` of the same shape).
+
+        ``robust``: each bin's average is its median (two materials, issue 21:
+        a rust's black pits or a siding's grooves are that material's shading,
+        not its reflectance, and the mean let them darken W_l by 7 L*).
+        """
         index = np.minimum((degree[region] * bins).astype(np.int64), bins - 1)
         counts = np.bincount(index, minlength=bins).astype(np.float64)
         table = np.empty((bins, 3))
@@ -163,8 +231,14 @@ class AppearanceMap:
         centres = (np.arange(bins) + 0.5) / bins
         filled = weight > 1e-6 * max(1.0, counts.max())
         values = lab[region].astype(np.float64)
+        if robust:
+            order = np.argsort(index, kind="stable")
+            groups = np.split(values[order], np.cumsum(counts[:-1]).astype(np.int64))
+            medians = np.array([np.median(g, axis=0) if len(g) else np.zeros(3)
+                                for g in groups])
         for c in range(3):
-            sums = np.bincount(index, weights=values[:, c], minlength=bins)
+            sums = counts * medians[:, c] if robust else \
+                np.bincount(index, weights=values[:, c], minlength=bins)
             mean = ndimage.gaussian_filter1d(sums, 1.0, mode="nearest")[filled] / weight[filled]
             table[:, c] = np.interp(centres, centres[filled], mean)
         # W_l divides I_l (Eq. 4.1): keep it away from 0 for black pixels.

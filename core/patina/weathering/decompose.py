@@ -26,6 +26,7 @@ __all__ = ["decompose", "local_extrema"]
 
 # Edge sensitivity of the envelope interpolation: a fraction of the shading's 5-95 % range.
 EDGE_COLOR = 0.5
+REACHED = 1e-3  # interpolation weight below which no extremum reaches a pixel
 
 
 @njit(cache=True, nogil=True)
@@ -65,9 +66,15 @@ def _envelopes(image: np.ndarray, is_max: np.ndarray, is_min: np.ndarray, spatia
                      np.where(is_min, image, 0.0), is_min], axis=-1).astype(np.float32)
     smooth = cv2.ximgproc.dtFilter(image, data, spatial, color, mode=cv2.ximgproc.DTF_RF,
                                    numIters=3)
-    # Extrema keep their own value: Subr's interpolation constraints are hard.
-    upper = np.where(is_max, image, smooth[:, :, 0] / np.maximum(smooth[:, :, 1], 1e-6))
-    lower = np.where(is_min, image, smooth[:, :, 2] / np.maximum(smooth[:, :, 3], 1e-6))
+    # Extrema keep their own value: Subr's interpolation constraints are hard. A pixel that
+    # no extremum reaches (a smooth gradient: a painted plate's lighting) oscillates at no
+    # scale here, so both envelopes are the pixel itself; dividing the vanishing weights
+    # there made the coarse shading 0 and put all of the lighting into the fine features.
+    reached_max, reached_min = smooth[:, :, 1] > REACHED, smooth[:, :, 3] > REACHED
+    upper = np.where(is_max | ~reached_max, image,
+                     smooth[:, :, 0] / np.maximum(smooth[:, :, 1], REACHED))
+    lower = np.where(is_min | ~reached_min, image,
+                     smooth[:, :, 2] / np.maximum(smooth[:, :, 3], REACHED))
     return upper, lower
 
 

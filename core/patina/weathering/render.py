@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from numba import njit
 
-__all__ = ["brush_dab", "evolve", "growth_rate", "render_box"]
+__all__ = ["blur", "brush_dab", "evolve", "growth_rate", "render_box"]
 
 # scikit-image's CIE XYZ (D65, 2 degrees) -> linear sRGB, the inverse of its xyz_from_rgb.
 _XYZ_FROM_RGB = np.array([[0.412453, 0.357580, 0.180423],
@@ -23,9 +23,12 @@ _XYZ_FROM_RGB = np.array([[0.412453, 0.357580, 0.180423],
 RGB_FROM_XYZ = np.linalg.inv(_XYZ_FROM_RGB).astype(np.float64)
 WHITE = np.array([0.95047, 1.0, 1.08883])
 RATE_LOW, RATE_HIGH = 0.2, 2.0  # weathering speed far from and next to weathered pixels
+# Two materials (issue 21): the speed next to the weathered material, and the steepness of
+# the front (the progress p becomes p^n / (p^n + (1 - p)^n)).
+FRONT_RATE_HIGH, FRONT_STEEPNESS = 20.0, 6.0
 
 
-def _blur(image: np.ndarray, sigma: float) -> np.ndarray:
+def blur(image: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian blur of a wide ``sigma``, computed at a resolution of sigma / 4 per pixel."""
     height, width = image.shape
     factor = max(1.0, sigma / 4.0)
@@ -35,34 +38,45 @@ def _blur(image: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.resize(blurred, (width, height), interpolation=cv2.INTER_LINEAR)
 
 
-def growth_rate(degree: np.ndarray, region: np.ndarray, spread: float) -> np.ndarray:
-    """Speed of weathering per pixel, in [0.2, 2]: faster where the surroundings are weathered.
+def growth_rate(degree: np.ndarray, region: np.ndarray, spread: float, *,
+                high: float = RATE_HIGH) -> np.ndarray:
+    """Speed of weathering per pixel, in [0.2, high]: faster where the surroundings are weathered.
 
-    ``0.2 + 1.8 * m / max(m)`` with ``m`` the local mean degree, so weathering
-    spreads from what is already weathered (rust and moss grow in patches)
-    while clean areas still follow slowly.
+    ``0.2 + (high - 0.2) * m / max(m)`` with ``m`` the local mean degree, so
+    weathering spreads from what is already weathered (rust and moss grow in
+    patches) while clean areas still follow slowly.
 
     The local mean is a Gaussian of ``spread`` pixels, normalised over the
     region (pixels outside it do not count). For deweathering pass
     ``1 - degree``.
     """
     inside = region.astype(np.float32)
-    mean = _blur(np.where(region, degree, 0).astype(np.float32), spread) / \
-        np.maximum(_blur(inside, spread), 1e-6)
+    mean = blur(np.where(region, degree, 0).astype(np.float32), spread) / \
+        np.maximum(blur(inside, spread), 1e-6)
     top = float(mean[region].max()) if region.any() else 0.0
-    rate = RATE_LOW + (RATE_HIGH - RATE_LOW) * (mean / top if top > 0 else 0.0 * mean)
+    rate = RATE_LOW + (high - RATE_LOW) * (mean / top if top > 0 else 0.0 * mean)
     return rate.astype(np.float32)
 
 
 def evolve(degree: np.ndarray, rate: np.ndarray, factor: np.ndarray | float, amount: float,
-           weathering: bool) -> np.ndarray:
+           weathering: bool, *, front: bool = False) -> np.ndarray:
     """New degrees after ``amount`` of weathering time with factor K_w (§4.1, §4.4).
 
-    Weathering: d' = d + (1 - d) K_w amount^(1 / rate); deweathering moves d
-    towards 0 the same way. The power keeps ``amount = 0`` the identity and
-    ``amount = 1`` with K_w = 1 full weathering (deweathering) at any rate.
+    Weathering: d' = d + (1 - d) p with the progress p = K_w amount^(1 / rate);
+    deweathering moves d towards 0 the same way. The power keeps ``amount = 0``
+    the identity and ``amount = 1`` with K_w = 1 full weathering (deweathering)
+    at any rate.
+
+    ``front``: for a surface of two materials (issue 21) the progress becomes
+    p^n / (p^n + (1 - p)^n) (n = FRONT_STEEPNESS), the same at 0, 1/2 and 1:
+    one material advances into the other as a front a few pixels wide, as
+    the photo's own boundary is, instead of every clean pixel turning part-way
+    (a wide ring of blended colour, and a tint over the whole region).
     """
     step = np.power(np.float32(amount), 1.0 / rate) * factor
+    if front:
+        power = np.power(step, FRONT_STEEPNESS)
+        step = power / np.maximum(power + np.power(1.0 - step, FRONT_STEEPNESS), 1e-30)
     if weathering:
         out = degree + (1.0 - degree) * step
     else:
@@ -149,9 +163,10 @@ def lab_to_srgb(lab_l, lab_a, lab_b, rgb_from_xyz, white, table):  # pragma: no 
 
 
 @njit(cache=True, nogil=True)
-def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, own_d0, new, transfer,
-            details, threshold, y0, y1, x0, x1, rgb_from_xyz, white, table, out, detail_state
-            ):  # pragma: no cover - compiled
+def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, chroma_w,
+            chroma_dw, own_d0, new, transfer, details, blend, threshold, y0, y1, x0, x1,
+            rgb_from_xyz,
+            white, table, out, detail_state):  # pragma: no cover - compiled
     for y in range(y0, y1):
         for x in range(x0, x1):
             w = weight[y, x]
@@ -167,12 +182,38 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, own_d0, 
                 continue
             s = shading[y, x]
             state = 0
-            if details and delta >= threshold:  # Eq. 4.4
+            ra = chroma[y, x, 0]
+            rb = chroma[y, x, 1]
+            if details and blend:
+                # Two materials: the way travelled towards the clean material brings its
+                # fine shading and chroma in proportion (Eq. 4.5 at full travel), so the
+                # boundary's blended pixels leave no outline of the patch behind.
+                if delta > 0.0:
+                    # Weathering keeps Eq. 4.4's switch, on the way travelled: a part-way
+                    # pixel with part of the rust's relief on white reads as a speckle.
+                    m = 1.0 if delta / max(1.0 - before, 1e-6) >= threshold else 0.0
+                    s = shading[y, x] + m * fine_w[y, x]
+                    ta = chroma_w[y, x, 0]
+                    tb = chroma_w[y, x, 1]
+                else:
+                    m = -delta / max(before, 1e-6)
+                    s = shading[y, x] + m * (coarse[y, x] + fine_dw[y, x] - shading[y, x])
+                    ta = chroma_dw[y, x, 0]
+                    tb = chroma_dw[y, x, 1]
+                ra += m * (ta - ra)
+                rb += m * (tb - rb)
+                if m >= threshold:
+                    state = 1 if delta > 0.0 else -1
+            elif details and delta >= threshold:  # Eq. 4.4
                 s = shading[y, x] + fine_w[y, x]
                 state = 1
+                ra = chroma_w[y, x, 0]
+                rb = chroma_w[y, x, 1]
             elif details and -delta >= threshold:  # Eq. 4.5, with d - d' >= t
                 s = coarse[y, x] + fine_dw[y, x]
                 state = -1
+                ra = chroma_dw[y, x, 0]
+                rb = chroma_dw[y, x, 1]
             detail_state[y, x] = state
             if transfer:
                 # The source's appearance replaces the target's in proportion to the
@@ -183,8 +224,8 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, own_d0, 
                 b = (1.0 - mix) * lab[y, x, 2] + mix * _lookup(new, after, 2)
             else:
                 refl = _lookup(new, after, 0)
-                a = lab[y, x, 1] + _lookup(new, after, 1) - own_d0[y, x, 1]
-                b = lab[y, x, 2] + _lookup(new, after, 2) - own_d0[y, x, 2]
+                a = _lookup(new, after, 1) + ra
+                b = _lookup(new, after, 2) + rb
             lum = min(100.0, max(0.0, refl * s))  # Eq. 4.1: I_l = W_l * S
             r, g, bl = lab_to_srgb(lum, a, b, rgb_from_xyz, white, table)
             out[y, x, 0] = rgb[y, x, 0] + w * (r - rgb[y, x, 0])
@@ -197,6 +238,8 @@ def render_box(state, box: tuple[int, int, int, int], out: np.ndarray,
     """Render the pixels of ``box`` (window coordinates) of a session ``state`` into ``out``."""
     y0, y1, x0, x1 = box
     _render(state.rgb, state.lab, state.weight, state.d0, state.degree, state.shading,
-            state.coarse, state.fine_weather, state.fine_deweather, state.own_at_start,
-            state.new_table, state.transfer, state.details, np.float32(state.threshold),
+            state.coarse_deweather, state.fine_weather, state.fine_deweather, state.chroma,
+            state.chroma_weather, state.chroma_deweather, state.own_at_start,
+            state.new_table, state.transfer, state.details, state.blend,
+            np.float32(state.threshold),
             y0, y1, x0, x1, RGB_FROM_XYZ, WHITE, GAMMA_TABLE, out, detail_state)

@@ -22,13 +22,22 @@ from .appearance import (
     AppearanceMap,
     degree_map,
     like_the_samples,
+    material_degree,
     region_mask,
     sample_color,
     sample_pixels,
 )
 from .decompose import decompose
 from .params import WeatheringParameters, parameters
-from .render import brush_dab, evolve, growth_rate, render_box
+from .render import (
+    FRONT_RATE_HIGH,
+    RATE_HIGH,
+    blur,
+    brush_dab,
+    evolve,
+    growth_rate,
+    render_box,
+)
 from .synthesis import synthesize
 
 __all__ = ["WeatheringResult", "WeatheringSession"]
@@ -39,6 +48,7 @@ AUTO_MIN_PIXELS = 64  # ... widened to the whole region when it holds fewer M = 
 CLIP_LOW, CLIP_HIGH = 5.0, 95.0  # percentiles of the fine shading kept as texture
 MODES = ("weather", "deweather")
 FALLOFFS = ("gaussian", "constant")
+PURE = 0.99  # two materials: a pixel of this degree (or 1 - it) is of one material only
 
 
 @dataclass(frozen=True)
@@ -88,6 +98,12 @@ class _Material:
     fine: np.ndarray
     least: tuple[float, float]          # sample centres (x, y) in window coordinates
     most: tuple[float, float]
+    two_materials: bool                 # the degree is the material's (material_degree)
+
+    @property
+    def chroma(self) -> np.ndarray:
+        """Each pixel's a*b* less the appearance map's at its degree, (h, w, 2) float32."""
+        return (self.lab[:, :, 1:] - self.reflectance[:, :, 1:]).astype(np.float32)
 
 
 def _window(region: np.ndarray) -> tuple[int, int, int, int]:
@@ -113,14 +129,20 @@ def _centre(pixels: np.ndarray) -> tuple[float, float]:
 
 def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
              params: WeatheringParameters, details: bool, names: tuple[str, str, str],
-             progress: Progress) -> _Material:
-    """Degree map, appearance map, shading and its decomposition of one region."""
+             progress: Progress, materials: bool = True) -> _Material:
+    """Degree map, appearance map, shading and its decomposition of one region.
+
+    ``materials``: tell a surface of two materials (:func:`material_degree`);
+    a transfer's exemplar keeps Bandeira and Walter's degrees, whose spread of
+    stages the synthesised initial degree map (§4.3) copies.
+    """
     region_full = region_mask(roi, names[0])
     y0, y1, x0, x1 = _window(region_full)
     region = region_full[y0:y1, x0:x1]
     crop = np.ascontiguousarray(rgb[y0:y1, x0:x1])
     lab = rgb_to_lab(crop)
     report(progress, 0.0, "degree map")
+    two_materials = False
     if least is None:  # a target without samples: all of it is unweathered (§4.3)
         degree = np.zeros(region.shape, np.float32)
         least_px = most_px = region_for_map = region
@@ -134,17 +156,81 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
         alike = region & like_the_samples(lab, *colors,
                                           luminance_weight=params.luminance_weight)
         region_for_map = alike if alike.any() else region
-    appearance = AppearanceMap.build(lab, degree, region_for_map, params.bins)
+        if materials:
+            degree, two_materials = material_degree(lab, degree, region,
+                                                    luminance_weight=params.luminance_weight)
+        if two_materials:  # every pixel is of one material or of the boundary between them
+            region_for_map = region
+    appearance = AppearanceMap.build(lab, degree, region_for_map, params.bins,
+                                     robust=two_materials)
     reflectance = appearance.lookup(degree)
     shading = (lab[:, :, 0] / reflectance[:, :, 0]).astype(np.float32)  # Eq. 4.1
-    if details:
+    if details and two_materials:
+        coarse = material_coarse(shading, degree, region)
+        fine = (shading - coarse).astype(np.float32)  # Eq. 4.2
+    elif details:
         report(progress, 0.4, "decomposing the shading")
         coarse, fine = decompose(shading, params.detail_scales, params.smoothness)  # Eq. 4.2
     else:
         coarse, fine = shading, np.zeros_like(shading)
     weight = np.where(region, roi[y0:y1, x0:x1], 0).astype(np.float32)
     return _Material((y0, y1, x0, x1), crop, lab, region, weight, degree, appearance,
-                     reflectance, shading, coarse, fine, _centre(least_px), _centre(most_px))
+                     reflectance, shading, coarse, fine, _centre(least_px), _centre(most_px),
+                     two_materials)
+
+
+MATERIAL_SIGMA = 4.0  # the two-material split's Gaussian (pixels)
+
+
+def material_coarse(shading: np.ndarray, degree: np.ndarray, region: np.ndarray
+                    ) -> np.ndarray:
+    """S_c of Eq. 4.2 on a surface of two materials: each material's own smooth shading.
+
+    Subr et al.'s split at the thesis's fine scale leaves a rust's pits and
+    blotches, a few pixels across, in S_c; Eq. 4.4 then brings the new rust
+    little of the rust's relief (a fifth of the patch's on the issue's painted
+    plate). Here S_c is the shading averaged over each material's own pixels
+    (a normalised Gaussian of MATERIAL_SIGMA pixels, weights d and 1 - d), so
+    S_f = S - S_c holds the material's texture at every scale below the
+    lighting's, and the boundary between the materials adds nothing to it.
+    """
+    out = np.zeros_like(shading)
+    for weight in (degree, 1.0 - degree):
+        weight = np.where(region, weight, 0.0).astype(np.float32)
+        mean = blur(shading * weight, MATERIAL_SIGMA) / np.maximum(
+            blur(weight, MATERIAL_SIGMA), 1e-6)
+        out += weight * mean
+    return np.where(region, out, shading).astype(np.float32)
+
+
+LIGHTING_SIGMAS = (4.0, 16.0, 64.0)  # reaches of the clean material's lighting, nearest first
+LIGHTING_SUPPORT = 0.5  # ... a nearer one covers a pixel where this much clean weight is near
+
+
+def clean_lighting(material: _Material) -> np.ndarray:
+    """The shading the clean material would have under the weathered one, (h, w) float32.
+
+    Eq. 4.5 keeps S_c, but on a surface of two materials (issue 21) the rust's
+    S_c still holds its pits and blotches above the decomposition's finest
+    scale, a ghost of the patch once deweathered. Under the weathered material
+    the clean one's lighting is taken instead: the shading of its own pixels,
+    averaged (normalised convolution) at the nearest Gaussian reach that finds
+    enough of them.
+    """
+    # The clean material's own pixels only: the boundary's blend is lit by neither.
+    weight = (material.region & (material.degree <= 1.0 - PURE)).astype(np.float32)
+    value = (material.shading * weight).astype(np.float32)
+    fallback = float(material.shading[weight > 0].mean()) if (weight > 0).any() else 1.0
+    light = np.full_like(material.shading, fallback)
+    # Widest reach first, each nearer one laid over it where it finds enough clean
+    # pixels (a soft cover, so that no seam marks where one reach gives way to another).
+    for sigma in reversed(LIGHTING_SIGMAS):
+        support = blur(weight, sigma)
+        mean = blur(value, sigma) / np.maximum(support, 1e-6)
+        cover = np.clip(support / LIGHTING_SUPPORT, 0.0, 1.0)
+        light = cover * mean + (1.0 - cover) * light
+    d = material.degree
+    return (d * light + (1 - d) * material.coarse).astype(np.float32)
 
 
 def _sample_area(material: _Material, mask: np.ndarray, sample_rect: object, around: tuple,
@@ -270,18 +356,26 @@ class WeatheringSession:
         self.d0 = np.where(target.region, target.degree, 0).astype(np.float32)
         self.own_at_start = target.reflectance
         self.fine_deweather = np.zeros_like(self.shading)
+        # Chroma residuals (a*b* less the appearance map's) of the pixels as they are, and
+        # those that Eqs. 4.4 and 4.5 bring with the fine shading (the same, but for two
+        # materials: see _synthesize); the coarse shading of Eq. 4.5.
+        self.chroma = target.chroma
+        self.chroma_weather = self.chroma_deweather = self.chroma
+        self.coarse_deweather = target.coarse
         self._deweather_ready = not self.geometric_details
         if self.transfer:
             self._init_transfer(_transfer, progress)
         else:
             self.new_table = target.appearance.table
             self.start = self.d0
-            self.fine_weather = self._synthesize(target, self.d0 >= self.threshold,
-                                                 target.most, subrange(progress, 0.5, 0.95))
+            self.fine_weather, self.chroma_weather = self._synthesize(
+                target, self._source_mask(True), target.most, subrange(progress, 0.5, 0.95))
         region = target.region
         spread = max(1.0, self.params.spread / 100 * max(region.shape))
-        self._rate = {True: growth_rate(self.start, region, spread),
-                      False: growth_rate(1.0 - self.start, region, spread)}
+        self._front = self.blend = target.two_materials and not self.transfer
+        high = FRONT_RATE_HIGH if self._front else RATE_HIGH
+        self._rate = {True: growth_rate(self.start, region, spread, high=high),
+                      False: growth_rate(1.0 - self.start, region, spread, high=high)}
         self.degree = self.start.copy()
         self._out = self._source.copy()
         self._detail_state = np.zeros(region.shape, np.int8)
@@ -315,10 +409,18 @@ class WeatheringSession:
     # -- preprocessing -------------------------------------------------------------------
 
     def _synthesize(self, material: _Material, mask: np.ndarray, around: tuple,
-                    progress: Progress, target: _Material | None = None) -> np.ndarray:
-        """S'_f over the (target's) region from ``mask`` pixels of ``material`` (Eq. 4.3)."""
+                    progress: Progress, target: _Material | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """S'_f over the (target's) region from ``mask`` pixels of ``material`` (Eq. 4.3).
+
+        Returns S'_f and the chroma residuals to go with it: the target's own but,
+        on a surface of two materials, those of the pixels S'_f was copied from, so
+        that new rust takes the rust's own colours with its relief (issue 21; the
+        thesis changes reflectance by the appearance map only, which on two
+        materials gives every new rust pixel the one mean a*b* of the rust).
+        """
         if not self.geometric_details:
-            return np.zeros_like(self.shading)
+            return np.zeros_like(self.shading), self.chroma
         allowed = _sample_area(material, mask & material.region, self._sample_rect, around,
                                "sample_rect")
         if not allowed.any():  # e.g. a threshold below every degree, for deweathering
@@ -336,7 +438,21 @@ class WeatheringSession:
                                   progress=progress)
         y0, _, x0, _ = material.window
         self.texture_source = np.where(source >= 0, source + np.array([y0, x0], np.int32), -1)
-        return fine
+        if target is not None or not material.two_materials:
+            return fine, self.chroma
+        copied = material.chroma[np.maximum(source[:, :, 0], 0), np.maximum(source[:, :, 1], 0)]
+        return fine, np.where(region[:, :, None], copied, self.chroma).astype(np.float32)
+
+    def _source_mask(self, weathering: bool) -> np.ndarray:
+        """M of Eq. 4.3 (weathering) or M' = 1 - M (deweathering) of the target.
+
+        On two materials, only each material's own pixels, not the blend of the
+        boundary between them (which would bring the other material's colours).
+        """
+        mask = self.d0 >= self.threshold if weathering else self.d0 < self.threshold
+        if self._target.two_materials:
+            mask &= self.d0 >= PURE if weathering else self.d0 <= 1.0 - PURE
+        return mask
 
     def _init_transfer(self, spec: dict, progress: Progress) -> None:
         """Source material and initial degrees for weathering transfer (§4.3)."""
@@ -345,7 +461,8 @@ class WeatheringSession:
         ex_roi = as_mask(spec["exemplar_roi"], "exemplar_roi", shape=exemplar.shape)
         source = _analyse(ex_rgb, ex_roi, spec["exemplar_least"], spec["exemplar_most"],
                           self.params, self.geometric_details,
-                          ("exemplar_roi", "exemplar_least", "exemplar_most"), None)
+                          ("exemplar_roi", "exemplar_least", "exemplar_most"), None,
+                          materials=False)
         self._exemplar = source
         self.new_table = source.appearance.table
         target = self._target
@@ -358,16 +475,18 @@ class WeatheringSession:
         else:
             self.start = self.d0
         mask = np.where(source.region, source.degree, 0) >= self.threshold
-        self.fine_weather = self._synthesize(source, mask, source.most,
-                                             subrange(progress, 0.7, 0.95), target=target)
+        self.fine_weather, _ = self._synthesize(source, mask, source.most,
+                                                subrange(progress, 0.7, 0.95), target=target)
 
     def _ensure_deweather(self) -> None:
         if self._deweather_ready:
             return
         target = self._target
         # M' = 1 - M (§4.2.4): smooth shading from the unweathered pixels.
-        self.fine_deweather = self._synthesize(target, self.d0 < self.threshold, target.least,
-                                               None)
+        self.fine_deweather, self.chroma_deweather = self._synthesize(
+            target, self._source_mask(False), target.least, None)
+        if target.two_materials:
+            self.coarse_deweather = clean_lighting(target)
         self._deweather_ready = True
 
     # -- editing -------------------------------------------------------------------------
@@ -409,7 +528,8 @@ class WeatheringSession:
         if brush is not None:
             y0, y1, x0, x1 = self._target.window
             factor = as_mask(brush, "brush", shape=self._source.shape)[y0:y1, x0:x1]
-        degree = evolve(self.start, self._rate[weathering], factor, amount, weathering)
+        degree = evolve(self.start, self._rate[weathering], factor, amount, weathering,
+                        front=self._front)
         self.degree = np.where(self._target.region, degree, 0).astype(np.float32)
         self._render((0, self.rgb.shape[0], 0, self.rgb.shape[1]))
         return self.image
@@ -447,7 +567,8 @@ class WeatheringSession:
         if by1 <= by0 or bx1 <= bx0:
             return (0, 0, 0, 0)
         part = self.degree[by0:by1, bx0:bx1]
-        moved = evolve(part, self._rate[weathering][by0:by1, bx0:bx1], factor, speed, weathering)
+        moved = evolve(part, self._rate[weathering][by0:by1, bx0:bx1], factor, speed, weathering,
+                       front=self._front)
         part[...] = np.where(self._target.region[by0:by1, bx0:bx1], moved, 0)
         self._render(box)
         return (by0 + wy0, by1 + wy0, bx0 + wx0, bx1 + wx0)
