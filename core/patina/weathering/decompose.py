@@ -22,7 +22,9 @@ import cv2
 import numpy as np
 from numba import njit
 
-__all__ = ["decompose", "local_extrema"]
+from .render import blur
+
+__all__ = ["decompose", "local_extrema", "split_materials"]
 
 # Edge sensitivity of the envelope interpolation: a fraction of the shading's 5-95 % range.
 EDGE_COLOR = 0.5
@@ -105,3 +107,43 @@ def decompose(shading: np.ndarray, scales: tuple[int, ...], smoothness: float
     coarse = mean
     fine = (np.asarray(shading, np.float32) - coarse).astype(np.float32)
     return coarse, fine
+
+
+MATERIAL_SIGMA = 4.0  # the clean material's own smooth shading: a Gaussian of this (pixels)
+LIGHTING_SIGMAS = (4.0, 16.0, 64.0)  # reaches of its lighting under the other, nearest last
+LIGHTING_SUPPORT = 0.5  # a nearer reach covers a pixel where this much clean weight is near
+
+
+def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
+                    clean_below: float) -> np.ndarray:
+    """Coarse features S_c of Eq. 4.2 on a surface of two materials (issue 21).
+
+    Subr et al.'s split at the thesis's fine scale leaves a rust's pits and
+    blotches, a few pixels across, in S_c: Eq. 4.4 then brought new rust a
+    fifth of the rust's relief, and Eq. 4.5 left its blotches behind as a
+    ghost. Here S_c is the lighting: on the clean material its own shading
+    smoothed (a Gaussian of MATERIAL_SIGMA over its own pixels); under the
+    weathered one the clean material's lighting carried in (normalised
+    convolution of the clean pixels' shading, the nearest of LIGHTING_SIGMAS
+    that finds enough of them laid over the wider ones), blended by the
+    degree d. S_f = S - S_c then holds all of the weathered material's look
+    relative to the light: its relief at every scale and its darkness against
+    its reflectance W_l(1), so that S + S'_f (Eq. 4.4) on a clean pixel gives
+    the rust as it would look under that pixel's light, and S_c + S'_f
+    (Eq. 4.5) the clean material under the rust's.
+
+    ``clean_below``: degrees at most this are the clean material's own pixels.
+    """
+    clean = (region & (degree <= clean_below)).astype(np.float32)
+    value = (shading * clean).astype(np.float32)
+    fallback = float(shading[clean > 0].mean()) if clean.any() else 1.0
+    light = np.full_like(shading, fallback)
+    for sigma in reversed(LIGHTING_SIGMAS):
+        support = blur(clean, sigma)
+        mean = blur(value, sigma) / np.maximum(support, 1e-6)
+        cover = np.clip(support / LIGHTING_SUPPORT, 0.0, 1.0)
+        light = cover * mean + (1.0 - cover) * light
+    weight = np.where(region, 1.0 - degree, 0.0).astype(np.float32)
+    own = blur(shading * weight, MATERIAL_SIGMA) / np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)
+    out = degree * light + (1.0 - degree) * own
+    return np.where(region, out, shading).astype(np.float32)

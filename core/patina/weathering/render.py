@@ -184,6 +184,7 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, 
             state = 0
             ra = chroma[y, x, 0]
             rb = chroma[y, x, 1]
+            relief = 0.0
             if details and blend:
                 # Two materials: the way travelled towards the clean material brings its
                 # fine shading and chroma in proportion (Eq. 4.5 at full travel), so the
@@ -191,8 +192,11 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, 
                 if delta > 0.0:
                     # Weathering keeps Eq. 4.4's switch, on the way travelled: a part-way
                     # pixel with part of the rust's relief on white reads as a speckle.
+                    # The rust's relief is S'_f times the rust's W_l (Eq. 4.1): added in
+                    # L* as it is, not scaled by a front pixel's lighter W_l(d'), which
+                    # lit its pits and bumps into white speckles on white siding.
                     m = 1.0 if delta / max(1.0 - before, 1e-6) >= threshold else 0.0
-                    s = shading[y, x] + m * fine_w[y, x]
+                    relief = m * fine_w[y, x] * _lookup(new, 1.0, 0)
                     ta = chroma_w[y, x, 0]
                     tb = chroma_w[y, x, 1]
                 else:
@@ -226,7 +230,7 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, 
                 refl = _lookup(new, after, 0)
                 a = _lookup(new, after, 1) + ra
                 b = _lookup(new, after, 2) + rb
-            lum = min(100.0, max(0.0, refl * s))  # Eq. 4.1: I_l = W_l * S
+            lum = min(100.0, max(0.0, refl * s + relief))  # Eq. 4.1: I_l = W_l * S
             r, g, bl = lab_to_srgb(lum, a, b, rgb_from_xyz, white, table)
             out[y, x, 0] = rgb[y, x, 0] + w * (r - rgb[y, x, 0])
             out[y, x, 1] = rgb[y, x, 1] + w * (g - rgb[y, x, 1])
@@ -238,7 +242,7 @@ def render_box(state, box: tuple[int, int, int, int], out: np.ndarray,
     """Render the pixels of ``box`` (window coordinates) of a session ``state`` into ``out``."""
     y0, y1, x0, x1 = box
     _render(state.rgb, state.lab, state.weight, state.d0, state.degree, state.shading,
-            state.coarse_deweather, state.fine_weather, state.fine_deweather, state.chroma,
+            state.coarse, state.fine_weather, state.fine_deweather, state.chroma,
             state.chroma_weather, state.chroma_deweather, state.own_at_start,
             state.new_table, state.transfer, state.details, state.blend,
             np.float32(state.threshold),

@@ -27,7 +27,7 @@ from .appearance import (
     sample_color,
     sample_pixels,
 )
-from .decompose import decompose
+from .decompose import decompose, split_materials
 from .params import WeatheringParameters, parameters
 from .render import (
     FRONT_RATE_HIGH,
@@ -166,7 +166,7 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     reflectance = appearance.lookup(degree)
     shading = (lab[:, :, 0] / reflectance[:, :, 0]).astype(np.float32)  # Eq. 4.1
     if details and two_materials:
-        coarse = material_coarse(shading, degree, region)
+        coarse = split_materials(shading, degree, region, 1.0 - PURE)
         fine = (shading - coarse).astype(np.float32)  # Eq. 4.2
     elif details:
         report(progress, 0.4, "decomposing the shading")
@@ -179,58 +179,6 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
                      two_materials)
 
 
-MATERIAL_SIGMA = 4.0  # the two-material split's Gaussian (pixels)
-
-
-def material_coarse(shading: np.ndarray, degree: np.ndarray, region: np.ndarray
-                    ) -> np.ndarray:
-    """S_c of Eq. 4.2 on a surface of two materials: each material's own smooth shading.
-
-    Subr et al.'s split at the thesis's fine scale leaves a rust's pits and
-    blotches, a few pixels across, in S_c; Eq. 4.4 then brings the new rust
-    little of the rust's relief (a fifth of the patch's on the issue's painted
-    plate). Here S_c is the shading averaged over each material's own pixels
-    (a normalised Gaussian of MATERIAL_SIGMA pixels, weights d and 1 - d), so
-    S_f = S - S_c holds the material's texture at every scale below the
-    lighting's, and the boundary between the materials adds nothing to it.
-    """
-    out = np.zeros_like(shading)
-    for weight in (degree, 1.0 - degree):
-        weight = np.where(region, weight, 0.0).astype(np.float32)
-        mean = blur(shading * weight, MATERIAL_SIGMA) / np.maximum(
-            blur(weight, MATERIAL_SIGMA), 1e-6)
-        out += weight * mean
-    return np.where(region, out, shading).astype(np.float32)
-
-
-LIGHTING_SIGMAS = (4.0, 16.0, 64.0)  # reaches of the clean material's lighting, nearest first
-LIGHTING_SUPPORT = 0.5  # ... a nearer one covers a pixel where this much clean weight is near
-
-
-def clean_lighting(material: _Material) -> np.ndarray:
-    """The shading the clean material would have under the weathered one, (h, w) float32.
-
-    Eq. 4.5 keeps S_c, but on a surface of two materials (issue 21) the rust's
-    S_c still holds its pits and blotches above the decomposition's finest
-    scale, a ghost of the patch once deweathered. Under the weathered material
-    the clean one's lighting is taken instead: the shading of its own pixels,
-    averaged (normalised convolution) at the nearest Gaussian reach that finds
-    enough of them.
-    """
-    # The clean material's own pixels only: the boundary's blend is lit by neither.
-    weight = (material.region & (material.degree <= 1.0 - PURE)).astype(np.float32)
-    value = (material.shading * weight).astype(np.float32)
-    fallback = float(material.shading[weight > 0].mean()) if (weight > 0).any() else 1.0
-    light = np.full_like(material.shading, fallback)
-    # Widest reach first, each nearer one laid over it where it finds enough clean
-    # pixels (a soft cover, so that no seam marks where one reach gives way to another).
-    for sigma in reversed(LIGHTING_SIGMAS):
-        support = blur(weight, sigma)
-        mean = blur(value, sigma) / np.maximum(support, 1e-6)
-        cover = np.clip(support / LIGHTING_SUPPORT, 0.0, 1.0)
-        light = cover * mean + (1.0 - cover) * light
-    d = material.degree
-    return (d * light + (1 - d) * material.coarse).astype(np.float32)
 
 
 def _sample_area(material: _Material, mask: np.ndarray, sample_rect: object, around: tuple,
@@ -358,10 +306,9 @@ class WeatheringSession:
         self.fine_deweather = np.zeros_like(self.shading)
         # Chroma residuals (a*b* less the appearance map's) of the pixels as they are, and
         # those that Eqs. 4.4 and 4.5 bring with the fine shading (the same, but for two
-        # materials: see _synthesize); the coarse shading of Eq. 4.5.
+        # materials: see _synthesize).
         self.chroma = target.chroma
         self.chroma_weather = self.chroma_deweather = self.chroma
-        self.coarse_deweather = target.coarse
         self._deweather_ready = not self.geometric_details
         if self.transfer:
             self._init_transfer(_transfer, progress)
@@ -485,8 +432,6 @@ class WeatheringSession:
         # M' = 1 - M (§4.2.4): smooth shading from the unweathered pixels.
         self.fine_deweather, self.chroma_deweather = self._synthesize(
             target, self._source_mask(False), target.least, None)
-        if target.two_materials:
-            self.coarse_deweather = clean_lighting(target)
         self._deweather_ready = True
 
     # -- editing -------------------------------------------------------------------------
