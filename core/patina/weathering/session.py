@@ -32,7 +32,6 @@ from .params import WeatheringParameters, parameters
 from .render import (
     FRONT_RATE_HIGH,
     RATE_HIGH,
-    blur,
     brush_dab,
     evolve,
     growth_rate,
