@@ -149,7 +149,7 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
     connected = float((labels[grown & clean] == root).mean()) if (grown & clean).any() \
         else float("nan")
     lo_box, hi_box = (np.percentile(lab_in[weathered], q, axis=0) for q in (1, 99))
-    inside = np.all((lab_out[new] >= lo_box) & (lab_out[new] <= hi_box), axis=1)
+    inside = ((lab_out[new] >= lo_box) & (lab_out[new] <= hi_box)).mean(axis=0).min()
     r_in, r_out, r_base = relief(light_in), relief(light_out), relief(light_base)
     patch_relief = float(r_in[weathered & inner].std())
     tails = [np.percentile(light_in[m], (5, 95)) for m in (clean, weathered)]
@@ -176,7 +176,7 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
         "ours": ours, "base": base, "dew": dew,
         "growth": float(new.sum() / max(1, weathered.sum())),
         "connected": connected,
-        "colours in rust": float(inside.mean()) if new.any() else float("nan"),
+        "colours in rust": float(inside) if new.any() else float("nan"),
         "relief / patch": float(r_out[new].std() / patch_relief) if new.any() else float("nan"),
         "relief / B-W": float(r_out[new].std() / max(r_base[new].std(), 1e-9))
         if new.any() else float("nan"),

@@ -192,10 +192,14 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, 
                 if delta > 0.0:
                     # Weathering keeps Eq. 4.4's switch, on the way travelled: a part-way
                     # pixel with part of the rust's relief on white reads as a speckle.
-                    # The rust's relief is S'_f times the rust's W_l (Eq. 4.1): added in
-                    # L* as it is, not scaled by a front pixel's lighter W_l(d'), which
-                    # lit its pits and bumps into white speckles on white siding.
+                    # S'_f takes the place of the pixel's own fine shading (S_c + S'_f,
+                    # as Eq. 4.5 does): added to it, the pits of a boundary pixel that is
+                    # part rust already were doubled into black. The rust's relief is
+                    # S'_f times the rust's W_l (Eq. 4.1), added in L* as it is, not
+                    # scaled by a front pixel's lighter W_l(d'), which lit its pits and
+                    # bumps into white speckles on white siding.
                     m = 1.0 if delta / max(1.0 - before, 1e-6) >= threshold else 0.0
+                    s = shading[y, x] + m * (coarse[y, x] - shading[y, x])
                     relief = m * fine_w[y, x] * _lookup(new, 1.0, 0)
                     ta = chroma_w[y, x, 0]
                     tb = chroma_w[y, x, 1]
