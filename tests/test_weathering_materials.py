@@ -133,7 +133,7 @@ def test_no_halo(scene, results):
 
 
 def test_far_from_the_spot_the_change_is_as_smooth_as_the_photo(scene, results):
-    image, _, spot, roi = scene
+    image, _, _, roi = scene
     ours = results["ours"]
     far = ndimage.binary_erosion(roi > 0, iterations=3) & \
         (ndimage.distance_transform_edt(ours.degree < 0.5) > 12)
@@ -190,7 +190,7 @@ def test_deweathering_gives_the_clean_plate_without_a_ghost(scene, results):
 
 
 def test_amount_zero_brush_and_region_on_two_materials(scene):
-    image, _, spot, roi = scene
+    image, _, _, roi = scene
     session = WeatheringSession(image, roi, LEAST, MOST)
     np.testing.assert_array_equal(session.set_amount(0.0), image)
     out = session.set_amount(0.8)
