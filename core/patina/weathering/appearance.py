@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from itertools import pairwise
 
 import numpy as np
+import cv2
+from numba import njit
 from scipy import ndimage
 
 from ..errors import InputError
@@ -142,17 +144,36 @@ def like_the_samples(lab: np.ndarray, least: np.ndarray, most: np.ndarray, *,
     return np.linalg.norm(offset, axis=-1) <= MAP_DISTANCE * np.linalg.norm(axis)
 
 
-def _log_likelihoods(features: np.ndarray, classes: list[np.ndarray]) -> list[np.ndarray]:
-    """Each class's Gaussian log-likelihood (full covariance, ridged) of every pixel."""
-    out = []
-    for pixels in classes:
-        values = features[pixels]
-        mean = values.mean(axis=0)
-        cov = np.cov(values.T) + RIDGE * np.eye(3)
-        centred = features - mean
-        maha = np.einsum("...i,ij,...j->...", centred, np.linalg.inv(cov), centred)
-        out.append(-0.5 * maha - 0.5 * np.log(np.linalg.det(cov)))
+FIT_PIXELS = 40_000  # the materials' Gaussians are refitted on this many of the region's pixels
+
+
+def _gaussian(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Mean, inverse covariance (ridged) and log-determinant of ``values`` (N, 3)."""
+    cov = np.cov(values.T.astype(np.float64)) + RIDGE * np.eye(3)
+    return values.mean(axis=0).astype(np.float32), np.linalg.inv(cov).astype(np.float32), \
+        float(np.linalg.slogdet(cov)[1])
+
+
+@njit(cache=True, nogil=True)
+def _log_ratio_rows(features, mean0, inverse0, logdet0, mean1, inverse1, logdet1
+                    ):  # pragma: no cover - compiled
+    out = np.empty(features.shape[0], np.float32)
+    for n in range(features.shape[0]):
+        q0 = 0.0
+        q1 = 0.0
+        for i in range(3):
+            ci0 = features[n, i] - mean0[i]
+            ci1 = features[n, i] - mean1[i]
+            for j in range(3):
+                q0 += inverse0[i, j] * ci0 * (features[n, j] - mean0[j])
+                q1 += inverse1[i, j] * ci1 * (features[n, j] - mean1[j])
+        out[n] = 0.5 * (q1 - q0) + 0.5 * (logdet1 - logdet0)
     return out
+
+
+def _log_ratio(features: np.ndarray, clean: tuple, weathered: tuple) -> np.ndarray:
+    """log p(x | clean) - log p(x | weathered) of each row of ``features``."""
+    return _log_ratio_rows(np.ascontiguousarray(features, np.float32), *clean, *weathered)
 
 
 def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
@@ -167,36 +188,44 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
     pits, so W_l of those degrees (Eq. 4.1) is the darkest paint and rust and
     growing rust rings itself with them (issue 21). Here each material is a
     Gaussian in the weighted L*a*b* (its own spread of shading and texture),
-    fitted from the projection's two halves and refitted three times; a
-    pixel's degree is its material (0 or 1) and, within ``BAND`` pixels of the
-    boundary between them, the boundary's own blend (the labels blurred by one
-    pixel), so that the appearance map's intermediate degrees are the photo's
-    own boundary pixels.
+    fitted from the projection's two halves and refitted three times (on up to
+    FIT_PIXELS of the region's pixels); a pixel's degree is its material (0 or
+    1) and, within ``BAND`` pixels of the boundary between them, the
+    boundary's own blend (the labels blurred by one pixel), so that the
+    appearance map's intermediate degrees are the photo's own boundary pixels.
 
     Returns ``(degree, True)``, or ``(degree, False)`` unchanged where the photo
     holds intermediate stages: more than ``STAGES`` of the region's pixels away
     from the boundary look intermediate (projected between 0.25 and 0.75, or
     of an uncertain material), or one material has under 16 pixels.
     """
-    weathered = region & (degree >= 0.5)
-    if weathered.sum() < 16 or (region & ~weathered).sum() < 16:
-        return degree, False
-    features = lab.astype(np.float64) * np.array([luminance_weight, 1.0, 1.0])
+    features = (lab * np.array([luminance_weight, 1.0, 1.0], np.float32))[region]
+    projected = degree[region]
+    fit = slice(None, None, max(1, len(features) // FIT_PIXELS))
+    sample, weathered = features[fit], projected[fit] >= 0.5
     for _ in range(3):
-        clean_ll, weathered_ll = _log_likelihoods(features, [region & ~weathered, weathered])
-        posterior = 1.0 / (1.0 + np.exp(np.clip(clean_ll - weathered_ll, -50.0, 50.0)))
-        weathered = region & (posterior >= 0.5)
-        if weathered.sum() < 16 or (region & ~weathered).sum() < 16:
+        if weathered.sum() < 16 or (~weathered).sum() < 16:
             return degree, False
-    band = region & ndimage.binary_dilation(weathered, iterations=BAND) \
-        & ndimage.binary_dilation(region & ~weathered, iterations=BAND)
-    inner = region & ~band
-    intermediate = inner & (((degree > 0.25) & (degree < 0.75))
-                            | ((posterior > 0.05) & (posterior < 0.95)))
+        models = _gaussian(sample[~weathered]), _gaussian(sample[weathered])
+        weathered = _log_ratio(sample, *models) < 0
+    if weathered.sum() < 16 or (~weathered).sum() < 16:
+        return degree, False
+    models = _gaussian(sample[~weathered]), _gaussian(sample[weathered])
+    ratio = _log_ratio(features, *models)
+    label = np.zeros(region.shape, bool)
+    label[region] = ratio < 0
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    band = region & (cv2.dilate(label.view(np.uint8), cross, iterations=BAND) > 0) \
+        & (cv2.dilate((region & ~label).view(np.uint8), cross, iterations=BAND) > 0)
+    # Posterior of 0.05 to 0.95: |log ratio| below log(19).
+    uncertain = np.zeros(region.shape, bool)
+    uncertain[region] = np.abs(ratio) < np.log(19.0)
+    intermediate = region & ~band & (((degree > 0.25) & (degree < 0.75)) | uncertain)
     if intermediate.sum() > STAGES * region.sum():
         return degree, False
-    blend = ndimage.gaussian_filter(weathered.astype(np.float32), 1.0)
-    return np.where(band, blend, weathered).astype(np.float32), True
+    blend = cv2.GaussianBlur(label.astype(np.float32), (0, 0), 1.0,
+                             borderType=cv2.BORDER_REFLECT)
+    return np.where(band, blend, label).astype(np.float32), True
 
 
 @dataclass(frozen=True)
