@@ -13,8 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import pairwise
 
-import numpy as np
 import cv2
+import numpy as np
 from numba import njit
 from scipy import ndimage
 
