@@ -47,7 +47,8 @@ def blob(shape: tuple[int, int], centre: tuple[float, float], radius: float, see
     return np.clip((1 - r) * radius / soft + 0.5, 0, 1).astype(np.float32)
 
 
-def composite(clean: np.ndarray, texture: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+def composite(clean: np.ndarray, texture: np.ndarray, alpha: np.ndarray,
+              centre: tuple[float, float] = (0, 0)) -> np.ndarray:
     """``texture`` (tiled) pasted into ``clean`` with ``alpha``, lit by the clean photo's shading.
 
     The shading is the clean photo's luminance over its mean (Eq. 4.1's S, with one
@@ -56,7 +57,10 @@ def composite(clean: np.ndarray, texture: np.ndarray, alpha: np.ndarray) -> np.n
     """
     height, width = clean.shape[:2]
     reps = (int(np.ceil(height / texture.shape[0])), int(np.ceil(width / texture.shape[1])), 1)
-    tiled = np.tile(texture[:, :, :3], reps)[:height, :width]
+    # The texture's middle on the spot's centre, so that a photo's crop shows no seam.
+    shift = (int(centre[1] - texture.shape[0] // 2), int(centre[0] - texture.shape[1] // 2))
+    tiled = np.roll(np.tile(texture[:, :, :3], (reps[0] + 1, reps[1] + 1, 1)), shift,
+                    axis=(0, 1))[:height, :width]
     lum = clean[:, :, :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
     shade = (lum / max(float(lum.mean()), 1e-3))[:, :, None]
     mixed = clean[:, :, :3] * (1 - alpha[:, :, None]) + tiled * shade * alpha[:, :, None]
@@ -77,19 +81,33 @@ def _photo(path: str, scale: float = 1.0, box: tuple[int, int, int, int] | None 
 def _texture(path: str, scale: float = 1.0) -> np.ndarray:
     image = load(DATA / path)
     if image.ndim == 2:
-        image = np.dstack([image] * 3)
-    image = image[:, :, :3]
+        image = image[:, :, None]
+    image = np.repeat(image, 3, axis=2) if image.shape[2] < 3 else image[:, :, :3]
     if scale != 1.0:
         image = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
     return np.clip(image, 0, 1).astype(np.float32)
 
 
-def _pasted(title, clean, texture, centre, radius, seed, least, licence, tuned=True):
+def typical_pixel(image: np.ndarray, allowed: np.ndarray) -> tuple[int, int]:
+    """(x, y) of the allowed pixel whose 5 x 5 mean is nearest the allowed pixels' median
+    colour: where a user picks "the clean material" (or, on its own, "the stain")."""
+    lab = rgb_to_lab(cv2.blur(image, (5, 5)))
+    median = np.median(lab[allowed], axis=0)
+    distance = np.where(allowed, np.linalg.norm(lab - median, axis=-1), np.inf)
+    y, x = np.unravel_index(np.argmin(distance), distance.shape)
+    return int(x), int(y)
+
+
+def _pasted(title, clean, texture, centre, radius, seed, licence, tuned=True):
     alpha = blob(clean.shape[:2], centre, radius, seed)
     roi = np.zeros(clean.shape[:2], np.float32)
     roi[4:-4, 4:-4] = 1
-    return Scene(title, composite(clean, texture, alpha), roi, least,
-                 (int(centre[0]), int(centre[1])), alpha, licence, tuned)
+    yy, xx = np.mgrid[: clean.shape[0], : clean.shape[1]]
+    far = (np.hypot(xx - centre[0], yy - centre[1]) > 2 * radius) & (roi > 0)
+    far &= ndimage.binary_erosion(roi > 0, iterations=8)
+    return Scene(title, composite(clean, texture, alpha, centre), roi,
+                 typical_pixel(clean, far), (int(centre[0]), int(centre[1])), alpha,
+                 licence, tuned)
 
 
 def painted_metal(size: tuple[int, int] = (360, 480)) -> np.ndarray:
@@ -100,17 +118,60 @@ def painted_metal(size: tuple[int, int] = (360, 480)) -> np.ndarray:
     return np.clip(np.array([0.32, 0.45, 0.62], np.float32) * light[:, :, None], 0, 1)
 
 
+def _stained_concrete() -> Scene:
+    """The fig-bowl photo's concrete with its own dark stains (a real surface, no truth).
+
+    The picks are automatic: the concrete's most typical pixel, and the darkest
+    spot after a 9-pixel blur (the stain).
+    """
+    image = _photo("photos/weathered/Picture_0B_by_freespace.jpg", 0.25, (0, 230, 140, 435))
+    roi = np.zeros(image.shape[:2], np.float32)
+    roi[4:-4, 4:-4] = 1
+    inner = ndimage.binary_erosion(roi > 0, iterations=8)
+    light = np.where(inner, cv2.blur(image, (9, 9)).mean(axis=-1), np.inf)
+    y, x = np.unravel_index(np.argmin(light), light.shape)
+    return Scene("stained concrete (real)", image, roi, typical_pixel(image, inner),
+                 (int(x), int(y)), None, "CC BY 4.0 (Trevor Freespace, lomiri-wallpapers)",
+                 tuned=False)
+
+
 def scenes() -> list[Scene]:
-    """The issue's two scenes and the collected two-material surfaces (see LICENCES below)."""
+    """The issue's two scenes and eight collected two-material surfaces.
+
+    ``tuned``: the issue's two scenes (and the suite's synthetic plate) were
+    looked at while choosing the method's constants; the others are held out.
+    """
     rust = _texture("textures/gimp/gimp-data-extras_rust.png")
+    moss = _photo("photos/weathered/OneStandsOut_2560x1600.jpg", 0.3, (40, 40, 280, 280))
+    log_moss = _photo("photos/weathered/mossy_log.jpg", 1.0, (600, 150, 760, 310))
+    dirt = _texture("textures/gimp/gimp-data-extras_dirt.png", 2.0)
+    mud = _texture("textures/gimp/gimp-data-extras_drymud.png")
     siding = _photo("photos/walls/friends_by_Aitzol_Berasategi.jpg", 1.0, (1416, 0, 2056, 480))
-    out = [
-        _pasted("paint + rust (issue)", painted_metal(), rust, (300, 170), 50, 1, (60, 60),
-                "synthetic paint; rust GPL (gimp-data-extras)"),
-        _pasted("white siding + rust (issue)", siding, rust, (420, 300), 60, 2, (120, 100),
-                "CC BY 4.0 (Berasategi) + GPL (gimp-data-extras)"),
+    cement = _photo("photos/walls/raw-cement-block.jpg", 1.0, (90, 150, 410, 390))
+    concrete = _photo("photos/weathered/Picture_0B_by_freespace.jpg", 0.25, (0, 200, 150, 435))
+    planks = _photo("photos/walls/BytheWater_2560x1600.jpg", 0.25, (160, 230, 640, 400))
+    slate = np.tile(_texture("textures/gimp/gimp-data_Stone_slate.png"), (2, 3, 1))
+    wall = _texture("textures/krita/Rough_Wall_With_Impasto.png", 0.6)
+    metal = np.tile(_texture("textures/gimp/gimp-data-extras_worn_metal_chex.png"), (2, 3, 1))
+    gpl = "GPL (gimp-data-extras)"
+    return [
+        _pasted("paint + rust (issue)", painted_metal(), rust, (300, 170), 50, 1,
+                "synthetic paint; rust " + gpl),
+        _pasted("white siding + rust (issue)", siding, rust, (420, 300), 60, 2,
+                "CC BY 4.0 (Berasategi, lomiri-wallpapers) + " + gpl),
+        _pasted("cement block + grime", cement, dirt, (200, 110), 40, 3,
+                "CC BY-SA 3.0 (Achim Hering) + " + gpl, tuned=False),
+        _pasted("concrete + moss", concrete, moss, (70, 120), 35, 4,
+                "CC BY 4.0 (Freespace) + LGPL-3 (plasma-workspace-wallpapers)", tuned=False),
+        _pasted("wood planks + grime", planks, dirt, (300, 100), 40, 5,
+                "LGPL-3 (plasma-workspace-wallpapers) + " + gpl, tuned=False),
+        _pasted("slate + moss", slate, log_moss, (190, 120), 45, 6,
+                "GPL (gimp-data) + GPL-2+ (tuxpaint-data)", tuned=False),
+        _pasted("plaster + dried mud", wall, mud, (150, 160), 45, 7,
+                "GPL/LGPL (krita-data) + " + gpl, tuned=False),
+        _pasted("worn metal + rust", metal, rust, (250, 130), 45, 8, gpl, tuned=False),
+        _stained_concrete(),
     ]
-    return out
 
 
 def _lightness(image: np.ndarray) -> np.ndarray:

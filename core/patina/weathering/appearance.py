@@ -32,7 +32,7 @@ MAP_DISTANCE = 0.5  # the appearance map's pixels: this far from the samples' li
 # outside it that may look intermediate before the photo counts as holding stages, and the
 # ridge (in Lab units squared) added to each material's covariance.
 BAND = 2
-STAGES = 0.05
+STAGES_UNCERTAIN, STAGES_PROJECTED = 0.05, 0.10
 RIDGE = 1.0
 
 
@@ -195,9 +195,12 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
     appearance map's intermediate degrees are the photo's own boundary pixels.
 
     Returns ``(degree, True)``, or ``(degree, False)`` unchanged where the photo
-    holds intermediate stages: more than ``STAGES`` of the region's pixels away
-    from the boundary look intermediate (projected between 0.25 and 0.75, or
-    of an uncertain material), or one material has under 16 pixels.
+    holds intermediate stages: away from the boundary, more than
+    ``STAGES_UNCERTAIN`` of the region's pixels are of an uncertain material
+    (posterior 0.05 to 0.95; lichen on bark: 30 %) or more than
+    ``STAGES_PROJECTED`` project between 0.25 and 0.75 (the rusting gear: 14 %;
+    a textured clean stone or plaster: 3 to 6 %, its own shading), or one
+    material has under 16 pixels.
     """
     features = (lab * np.array([luminance_weight, 1.0, 1.0], np.float32))[region]
     projected = degree[region]
@@ -220,8 +223,10 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
     # Posterior of 0.05 to 0.95: |log ratio| below log(19).
     uncertain = np.zeros(region.shape, bool)
     uncertain[region] = np.abs(ratio) < np.log(19.0)
-    intermediate = region & ~band & (((degree > 0.25) & (degree < 0.75)) | uncertain)
-    if intermediate.sum() > STAGES * region.sum():
+    inner = region & ~band
+    projected_between = inner & (degree > 0.25) & (degree < 0.75)
+    if (inner & uncertain).sum() > STAGES_UNCERTAIN * region.sum() \
+            or projected_between.sum() > STAGES_PROJECTED * region.sum():
         return degree, False
     blend = cv2.GaussianBlur(label.astype(np.float32), (0, 0), 1.0,
                              borderType=cv2.BORDER_REFLECT)
