@@ -233,8 +233,9 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
     lab_dew = rgb_to_lab(dew.image[:, :, :3]).astype(np.float64)
     clean_mean = lab_in[clean].mean(axis=0)
     r_dew = relief(light_dew)
+    session_two = patina.weathering.WeatheringSession(*args, geometric_details=False, **options)
     return {
-        "ours": ours, "base": base, "dew": dew,
+        "ours": ours, "base": base, "dew": dew, "two materials": session_two._target.two_materials,
         "growth": float(new.sum() / max(1, weathered.sum())),
         "connected": connected,
         "colours in rust": float(inside) if new.any() else float("nan"),
@@ -252,3 +253,33 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
         "dew texture": float(r_dew[dew_patch].std() / max(r_in[clean & inner].std(), 1e-9))
         if dew_patch.any() else float("nan"),
     }
+
+
+def contact_sheet(rows: list[tuple[str, list[np.ndarray]]], path: Path, cell: int = 300,
+                  captions: tuple[str, ...] = ("input", "with details", "Bandeira-Walter",
+                                               "deweathered")) -> None:
+    """One row per scene: its title, then each image scaled to ``cell`` wide, captioned."""
+    from PIL import Image, ImageDraw
+
+    gap, title_h = 8, 20
+    scaled = []
+    for title, images in rows:
+        ims = [Image.fromarray(np.round(np.clip(a[:, :, :3], 0, 1) * 255).astype(np.uint8))
+               for a in images]
+        ims = [im.resize((cell, max(1, round(cell * im.height / im.width))),
+                         Image.Resampling.LANCZOS) for im in ims]
+        scaled.append((title, ims))
+    width = gap + len(captions) * (cell + gap)
+    height = gap + sum(title_h + ims[0].height + gap for _, ims in scaled)
+    sheet = Image.new("RGB", (width, height), (32, 32, 32))
+    draw = ImageDraw.Draw(sheet)
+    y = gap
+    for title, ims in scaled:
+        draw.text((gap, y + 3), title, fill=(240, 240, 240))
+        for k, im in enumerate(ims):
+            x = gap + k * (cell + gap)
+            sheet.paste(im, (x, y + title_h))
+            draw.text((x + 4, y + title_h + 4), captions[k], fill=(255, 255, 0))
+        y += title_h + ims[0].height + gap
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sheet.save(path)
