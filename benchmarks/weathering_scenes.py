@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from patina.commands.weathering import paste_shaded, rough_spot
 from patina.image import load, rgb_to_lab
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
@@ -32,39 +33,6 @@ class Scene:
     truth: np.ndarray | None
     licence: str
     tuned: bool = True     # False: held out of the tuning
-
-
-def blob(shape: tuple[int, int], centre: tuple[float, float], radius: float, seed: int,
-         soft: float = 1.5) -> np.ndarray:
-    """A rough round spot (alpha in [0, 1]): a disc whose radius wanders by about 30 %."""
-    height, width = shape
-    rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[:height, :width].astype(np.float64)
-    angle = np.arctan2(yy - centre[1], xx - centre[0])
-    wobble = sum(rng.normal(0, 0.3 / k) * np.cos(k * angle + rng.uniform(0, 2 * np.pi))
-                 for k in range(2, 7))
-    r = np.hypot(xx - centre[0], yy - centre[1]) / (radius * (1 + wobble))
-    return np.clip((1 - r) * radius / soft + 0.5, 0, 1).astype(np.float32)
-
-
-def composite(clean: np.ndarray, texture: np.ndarray, alpha: np.ndarray,
-              centre: tuple[float, float] = (0, 0)) -> np.ndarray:
-    """``texture`` (tiled) pasted into ``clean`` with ``alpha``, lit by the clean photo's shading.
-
-    The shading is the clean photo's luminance over its mean (Eq. 4.1's S, with one
-    reflectance for the whole clean material), so grooves and gradients darken the
-    paste as they darken the clean surface.
-    """
-    height, width = clean.shape[:2]
-    reps = (int(np.ceil(height / texture.shape[0])), int(np.ceil(width / texture.shape[1])), 1)
-    # The texture's middle on the spot's centre, so that a photo's crop shows no seam.
-    shift = (int(centre[1] - texture.shape[0] // 2), int(centre[0] - texture.shape[1] // 2))
-    tiled = np.roll(np.tile(texture[:, :, :3], (reps[0] + 1, reps[1] + 1, 1)), shift,
-                    axis=(0, 1))[:height, :width]
-    lum = clean[:, :, :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
-    shade = (lum / max(float(lum.mean()), 1e-3))[:, :, None]
-    mixed = clean[:, :, :3] * (1 - alpha[:, :, None]) + tiled * shade * alpha[:, :, None]
-    return np.clip(mixed, 0, 1).astype(np.float32)
 
 
 def _photo(path: str, scale: float = 1.0, box: tuple[int, int, int, int] | None = None
@@ -99,13 +67,13 @@ def typical_pixel(image: np.ndarray, allowed: np.ndarray) -> tuple[int, int]:
 
 
 def _pasted(title, clean, texture, centre, radius, seed, licence, tuned=True):
-    alpha = blob(clean.shape[:2], centre, radius, seed)
+    alpha = rough_spot(clean.shape[:2], centre, radius, seed)
     roi = np.zeros(clean.shape[:2], np.float32)
     roi[4:-4, 4:-4] = 1
     yy, xx = np.mgrid[: clean.shape[0], : clean.shape[1]]
     far = (np.hypot(xx - centre[0], yy - centre[1]) > 2 * radius) & (roi > 0)
     far &= ndimage.binary_erosion(roi > 0, iterations=8)
-    return Scene(title, composite(clean, texture, alpha, centre), roi,
+    return Scene(title, paste_shaded(clean, texture, alpha, centre), roi,
                  typical_pixel(clean, far), (int(centre[0]), int(centre[1])), alpha,
                  licence, tuned)
 

@@ -23,6 +23,8 @@ SAMPLES: dict[str, tuple[str, str]] = {
                  "CC BY 4.0, downscaled)"),
     "white_siding": ("white_siding.jpg",
                      "white wooden siding (Aitzol Berasategi, CC BY 4.0, cropped)"),
+    "rust_texture": ("rust_texture.png",
+                     "a tileable rust pattern (gimp-data-extras, GPL-2+)"),
     "rose_gray": ("rose_gray.png", "a grey rose photograph (Pexels)"),
     "rose_marked": ("rose_marked.png", "the grey rose with colour strokes (Levin style)"),
     "lake_darkest_hour": ("lake_darkest_hour.jpg", "a misty lake at dusk (Risto Saukonpää, "

@@ -179,6 +179,49 @@ def _disc(shape: tuple[int, int], cx: float, cy: float, radius: float) -> np.nda
     return (((xx - cx) ** 2 + (yy - cy) ** 2) <= radius**2).astype(np.float32)
 
 
+def rough_spot(shape: tuple[int, int], centre: tuple[float, float], radius: float, seed: int,
+               soft: float = 1.5) -> np.ndarray:
+    """A rough round spot (alpha in [0, 1]): a disc whose radius wanders by about 30 %."""
+    height, width = shape
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[:height, :width].astype(np.float64)
+    angle = np.arctan2(yy - centre[1], xx - centre[0])
+    wobble = sum(rng.normal(0, 0.3 / k) * np.cos(k * angle + rng.uniform(0, 2 * np.pi))
+                 for k in range(2, 7))
+    r = np.hypot(xx - centre[0], yy - centre[1]) / (radius * (1 + wobble))
+    return np.clip((1 - r) * radius / soft + 0.5, 0, 1).astype(np.float32)
+
+
+def paste_shaded(clean: np.ndarray, texture: np.ndarray, alpha: np.ndarray,
+                 centre: tuple[float, float] = (0, 0)) -> np.ndarray:
+    """``texture`` (tiled, its middle on ``centre``) pasted into ``clean`` with ``alpha``.
+
+    The paste is lit by the clean photo's shading, its luminance over its mean
+    (Eq. 4.1's S with one reflectance for the clean material), so grooves and
+    gradients darken it as they darken the clean surface: one clean material
+    with one weathered spot whose degree map (``alpha``) is known.
+    """
+    height, width = clean.shape[:2]
+    reps = (int(np.ceil(height / texture.shape[0])) + 1,
+            int(np.ceil(width / texture.shape[1])) + 1, 1)
+    shift = (int(centre[1] - texture.shape[0] // 2), int(centre[0] - texture.shape[1] // 2))
+    tiled = np.roll(np.tile(texture[:, :, :3], reps), shift, axis=(0, 1))[:height, :width]
+    lum = clean[:, :, :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+    shade = (lum / max(float(lum.mean()), 1e-3))[:, :, None]
+    mixed = clean[:, :, :3] * (1 - alpha[:, :, None]) + tiled * shade * alpha[:, :, None]
+    return np.clip(mixed, 0, 1).astype(np.float32)
+
+
+def _rusty_siding() -> np.ndarray:
+    """The bundled white siding with a rust spot pasted on it (issue 21's plain case)."""
+    from ..samples import load_sample
+
+    siding = load_sample("white_siding")[SIDING["crop"][0]:SIDING["crop"][1],
+                                          SIDING["crop"][2]:SIDING["crop"][3]]
+    spot = rough_spot(siding.shape[:2], SIDING["most"], 36, seed=2)
+    return paste_shaded(siding, load_sample("rust_texture"), spot, SIDING["most"])
+
+
 # The demo's scenes, on crops of the bundled samples (crop = y0, y1, x0, x1 of the sample;
 # region and picks in the crop's pixels).
 GEAR = {"title": "rusty gear", "sample": "wool_mill_machine", "crop": (190, 350, 5, 165),
@@ -187,6 +230,11 @@ GEAR = {"title": "rusty gear", "sample": "wool_mill_machine", "crop": (190, 350,
 BARK = {"title": "lichen on bark", "sample": "mossy_bark", "crop": (60, 420, 120, 480),
         "roi": lambda shape: np.ones(shape, np.float32), "least": (110, 320),
         "most": (172, 92), "amounts": (("weather", 0.3), ("deweather", 0.8))}
+# One clean material with one weathered spot, at 1:1 in the demo's 320-pixel cells.
+SIDING = {"title": "rust on white siding", "image": _rusty_siding, "crop": (200, 440, 80, 400),
+          "roi": lambda shape: np.pad(np.ones((shape[0] - 8, shape[1] - 8), np.float32), 4),
+          "least": (40, 40), "most": (200, 130),
+          "amounts": (("weather", 0.6),)}
 REGION_COLOR, LEAST_COLOR, MOST_COLOR = (255, 220, 0), (0, 230, 255), (255, 40, 200)
 
 
@@ -221,7 +269,7 @@ def demo_panels(scene: dict, progress=None) -> list[Panel]:
     from ..weathering import WeatheringSession
 
     y0, y1, x0, x1 = scene["crop"]
-    image = load_sample(scene["sample"])[y0:y1, x0:x1]
+    image = scene["image"]() if "image" in scene else load_sample(scene["sample"])[y0:y1, x0:x1]
     roi = scene["roi"](image.shape[:2])
     controls = controls_overlay(roi, scene["least"], scene["most"])
     panels = []
@@ -273,7 +321,8 @@ TRANSFER_AMOUNT = 0.3
 
 
 def demo(progress=None) -> list[Panel]:
-    """Rust on a gear and lichen on bark, de/weathered and transferred, with and without details."""
-    return demo_panels(GEAR, subrange(progress, 0.0, 0.4)) + \
-        demo_panels(BARK, subrange(progress, 0.4, 0.8)) + \
+    """Rust on siding and on a gear, lichen on bark, de/weathered and transferred."""
+    return demo_panels(SIDING, subrange(progress, 0.0, 0.25)) + \
+        demo_panels(GEAR, subrange(progress, 0.25, 0.5)) + \
+        demo_panels(BARK, subrange(progress, 0.5, 0.8)) + \
         transfer_panels(subrange(progress, 0.8, 1.0))
