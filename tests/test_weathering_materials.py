@@ -201,3 +201,18 @@ def test_amount_zero_brush_and_region_on_two_materials(scene):
     assert changed.any()
     ys, xs = np.nonzero(changed)
     assert box[0] <= ys.min() and ys.max() < box[1] and box[2] <= xs.min() and xs.max() < box[3]
+
+
+@pytest.mark.parametrize("which", ["GEAR", "BARK"])
+def test_the_demos_gear_and_bark_hold_stages(which):
+    # Their photos hold every stage between clean and weathered: Bandeira and Walter's
+    # degrees and appearance map stay as they were (outputs bit-identical to before).
+    from patina.commands import weathering as command
+    from patina.samples import load_sample
+
+    scene = getattr(command, which)
+    y0, y1, x0, x1 = scene["crop"]
+    image = load_sample(scene["sample"])[y0:y1, x0:x1]
+    session = WeatheringSession(image, scene["roi"](image.shape[:2]), scene["least"],
+                                scene["most"], geometric_details=False)
+    assert not session._target.two_materials
