@@ -23,9 +23,9 @@ _XYZ_FROM_RGB = np.array([[0.412453, 0.357580, 0.180423],
 RGB_FROM_XYZ = np.linalg.inv(_XYZ_FROM_RGB).astype(np.float64)
 WHITE = np.array([0.95047, 1.0, 1.08883])
 RATE_LOW, RATE_HIGH = 0.2, 2.0  # weathering speed far from and next to weathered pixels
-# Two materials (issue 21): the speed next to the weathered material, and the steepness of
-# the front (the progress p becomes p^n / (p^n + (1 - p)^n)).
-FRONT_RATE_HIGH, FRONT_STEEPNESS = 20.0, 6.0
+# Two materials (issue 21): the speed next to the weathered material; the front's steepness
+# is n = 6 (the progress p becomes p^6 / (p^6 + (1 - p)^6)).
+FRONT_RATE_HIGH = 20.0
 
 
 def blur(image: np.ndarray, sigma: float) -> np.ndarray:
@@ -68,15 +68,16 @@ def evolve(degree: np.ndarray, rate: np.ndarray, factor: np.ndarray | float, amo
     at any rate.
 
     ``front``: for a surface of two materials (issue 21) the progress becomes
-    p^n / (p^n + (1 - p)^n) (n = FRONT_STEEPNESS), the same at 0, 1/2 and 1:
+    p^6 / (p^6 + (1 - p)^6), the same at 0, 1/2 and 1:
     one material advances into the other as a front a few pixels wide, as
     the photo's own boundary is, instead of every clean pixel turning part-way
     (a wide ring of blended colour, and a tint over the whole region).
     """
     step = np.power(np.float32(amount), 1.0 / rate) * factor
-    if front:
-        power = np.power(step, FRONT_STEEPNESS)
-        step = power / np.maximum(power + np.power(1.0 - step, FRONT_STEEPNESS), 1e-30)
+    if front:  # n = 6 as products: a pow per pixel would double a new amount's time
+        ahead, behind = step * step, (1.0 - step) * (1.0 - step)
+        ahead, behind = ahead * ahead * ahead, behind * behind * behind
+        step = ahead / np.maximum(ahead + behind, 1e-30)
     if weathering:
         out = degree + (1.0 - degree) * step
     else:
