@@ -252,9 +252,12 @@ class AppearanceMap:
               robust: bool = False) -> AppearanceMap:
         """The map from the region's pixels (``lab``, ``degree`` of the same shape).
 
-        ``robust``: each bin's average is its median (two materials, issue 21:
-        a rust's black pits or a siding's grooves are that material's shading,
-        not its reflectance, and the mean let them darken W_l by 7 L*).
+        ``robust``: the two end bins' average is their median (two materials,
+        issue 21: a rust's black pits or a siding's grooves are that material's
+        shading, not its reflectance, and the mean let them darken W_l by 7 L*).
+        The bins between keep the mean of the boundary's pixels, a blend of the
+        two materials as the photo's boundary is; their per-channel medians,
+        of two colours' pixels, were a grey that ringed the grown rust.
         """
         index = np.minimum((degree[region] * bins).astype(np.int64), bins - 1)
         counts = np.bincount(index, minlength=bins).astype(np.float64)
@@ -265,14 +268,12 @@ class AppearanceMap:
         centres = (np.arange(bins) + 0.5) / bins
         filled = weight > 1e-6 * max(1.0, counts.max())
         values = lab[region].astype(np.float64)
-        if robust:
-            order = np.argsort(index, kind="stable")
-            groups = np.split(values[order], np.cumsum(counts[:-1]).astype(np.int64))
-            medians = np.array([np.median(g, axis=0) if len(g) else np.zeros(3)
-                                for g in groups])
+        medians = {end: np.median(values[index == end], axis=0)
+                   for end in ((0, bins - 1) if robust else ()) if counts[end]}
         for c in range(3):
-            sums = counts * medians[:, c] if robust else \
-                np.bincount(index, weights=values[:, c], minlength=bins)
+            sums = np.bincount(index, weights=values[:, c], minlength=bins)
+            for end, median in medians.items():
+                sums[end] = counts[end] * median[c]
             mean = ndimage.gaussian_filter1d(sums, 1.0, mode="nearest")[filled] / weight[filled]
             table[:, c] = np.interp(centres, centres[filled], mean)
         # W_l divides I_l (Eq. 4.1): keep it away from 0 for black pixels.

@@ -21,6 +21,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from numba import njit
+from scipy import ndimage
 
 from .render import blur
 
@@ -110,8 +111,7 @@ def decompose(shading: np.ndarray, scales: tuple[int, ...], smoothness: float
 
 
 MATERIAL_SIGMA = 4.0  # the clean material's own smooth shading: a Gaussian of this (pixels)
-LIGHTING_SIGMAS = (4.0, 16.0, 64.0)  # reaches of its lighting under the other, nearest last
-LIGHTING_SUPPORT = 0.5  # a nearer reach covers a pixel where this much clean weight is near
+LIGHTING_RADIUS = 5  # the inpainting's radius, carrying that lighting in under the other
 
 
 def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
@@ -123,27 +123,30 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
     fifth of the rust's relief, and Eq. 4.5 left its blotches behind as a
     ghost. Here S_c is the lighting: on the clean material its own shading
     smoothed (a Gaussian of MATERIAL_SIGMA over its own pixels); under the
-    weathered one the clean material's lighting carried in (normalised
-    convolution of the clean pixels' shading, the nearest of LIGHTING_SIGMAS
-    that finds enough of them laid over the wider ones), blended by the
-    degree d. S_f = S - S_c then holds all of the weathered material's look
-    relative to the light: its relief at every scale and its darkness against
-    its reflectance W_l(1), so that S + S'_f (Eq. 4.4) on a clean pixel gives
-    the rust as it would look under that pixel's light, and S_c + S'_f
-    (Eq. 4.5) the clean material under the rust's.
+    weathered one the clean material's lighting carried in from the
+    boundary (Bertalmio's Navier-Stokes inpainting, ``cv2.inpaint``, which
+    continues its level lines, so that it meets the clean
+    material's light all round the patch: a wide average there, across a
+    siding's groove and the bright board beside it, left a grey ghost of the
+    patch when deweathering), blended by the degree d. S_f = S - S_c then
+    holds all of the weathered material's look relative to the light: its
+    relief at every scale and its darkness against its reflectance W_l(1),
+    so that S + S'_f (Eq. 4.4) on a clean pixel gives the rust as it would
+    look under that pixel's light, and S_c + S'_f (Eq. 4.5) the clean
+    material under the rust's.
 
-    ``clean_below``: degrees at most this are the clean material's own pixels.
+    ``clean_below``: degrees at most this are the clean material's own pixels,
+    but for islands of them inside the other material (a moss's pale blades
+    read as clean slate, whose a*b* the inpainting spread as a green tint).
     """
-    clean = (region & (degree <= clean_below)).astype(np.float32)
-    value = (shading * clean).astype(np.float32)
-    fallback = float(shading[clean > 0].mean()) if clean.any() else 1.0
-    light = np.full_like(shading, fallback)
-    for sigma in reversed(LIGHTING_SIGMAS):
-        support = blur(clean, sigma)
-        mean = blur(value, sigma) / np.maximum(support, 1e-6)
-        cover = np.clip(support / LIGHTING_SUPPORT, 0.0, 1.0)
-        light = cover * mean + (1.0 - cover) * light
+    clean = region & (degree <= clean_below)
+    clean &= ~ndimage.binary_fill_holes(region & ~clean)
     weight = np.where(region, 1.0 - degree, 0.0).astype(np.float32)
-    own = blur(shading * weight, MATERIAL_SIGMA) / np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)
+    own = (blur(shading * weight, MATERIAL_SIGMA) /
+           np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)).astype(np.float32)
+    if clean.any():
+        light = cv2.inpaint(own, (~clean).view(np.uint8), LIGHTING_RADIUS, cv2.INPAINT_NS)
+    else:
+        light = np.full_like(own, float(shading[region].mean()))
     out = degree * light + (1.0 - degree) * own
     return np.where(region, out, shading).astype(np.float32)

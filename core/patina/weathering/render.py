@@ -186,6 +186,7 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, 
             ra = chroma[y, x, 0]
             rb = chroma[y, x, 1]
             relief = 0.0
+            look = after  # the degree whose appearance W the pixel takes
             if details and blend:
                 # Two materials: the way travelled towards the clean material brings its
                 # fine shading and chroma in proportion (Eq. 4.5 at full travel), so the
@@ -198,10 +199,14 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, 
                     # part rust already were doubled into black. The rust's relief is
                     # S'_f times the rust's W_l (Eq. 4.1), added in L* as it is, not
                     # scaled by a front pixel's lighter W_l(d'), which lit its pits and
-                    # bumps into white speckles on white siding.
+                    # bumps into white speckles on white siding. A switched pixel is
+                    # the rust, W(1) with the rust's relief and chroma residuals (those
+                    # are relative to W(1)): on W(d')'s weaker chroma at the front's
+                    # edge, the dark pits' residuals were blue-black dots.
                     m = 1.0 if delta / max(1.0 - before, 1e-6) >= threshold else 0.0
                     s = shading[y, x] + m * (coarse[y, x] - shading[y, x])
                     relief = m * fine_w[y, x] * _lookup(new, 1.0, 0)
+                    look = after + m * (1.0 - after)
                     ta = chroma_w[y, x, 0]
                     tb = chroma_w[y, x, 1]
                 else:
@@ -232,9 +237,9 @@ def _render(rgb, lab, weight, d0, d1, shading, coarse, fine_w, fine_dw, chroma, 
                 a = (1.0 - mix) * lab[y, x, 1] + mix * _lookup(new, after, 1)
                 b = (1.0 - mix) * lab[y, x, 2] + mix * _lookup(new, after, 2)
             else:
-                refl = _lookup(new, after, 0)
-                a = _lookup(new, after, 1) + ra
-                b = _lookup(new, after, 2) + rb
+                refl = _lookup(new, look, 0)
+                a = _lookup(new, look, 1) + ra
+                b = _lookup(new, look, 2) + rb
             lum = min(100.0, max(0.0, refl * s + relief))  # Eq. 4.1: I_l = W_l * S
             r, g, bl = lab_to_srgb(lum, a, b, rgb_from_xyz, white, table)
             out[y, x, 0] = rgb[y, x, 0] + w * (r - rgb[y, x, 0])

@@ -355,7 +355,7 @@ class WeatheringSession:
     # -- preprocessing -------------------------------------------------------------------
 
     def _synthesize(self, material: _Material, mask: np.ndarray, around: tuple,
-                    progress: Progress, target: _Material | None = None
+                    progress: Progress, target: _Material | None = None, *, lit: bool = False
                     ) -> tuple[np.ndarray, np.ndarray]:
         """S'_f over the (target's) region from ``mask`` pixels of ``material`` (Eq. 4.3).
 
@@ -364,6 +364,11 @@ class WeatheringSession:
         that new rust takes the rust's own colours with its relief (issue 21; the
         thesis changes reflectance by the appearance map only, which on two
         materials gives every new rust pixel the one mean a*b* of the rust).
+        ``lit`` (deweathering two materials): the copied residuals keep only their
+        fine part, laid on the clean material's smooth chroma carried in under the
+        patch as its lighting is (:func:`split_materials`); a painted plate's a*b*
+        follow its light, and copied whole from the brighter clean pick they left
+        a bluer ghost of the patch (Delta E 1.0 to the clean plate).
         """
         if not self.geometric_details:
             return np.zeros_like(self.shading), self.chroma
@@ -386,7 +391,14 @@ class WeatheringSession:
         self.texture_source = np.where(source >= 0, source + np.array([y0, x0], np.int32), -1)
         if target is not None or not material.two_materials:
             return fine, self.chroma
-        copied = material.chroma[np.maximum(source[:, :, 0], 0), np.maximum(source[:, :, 1], 0)]
+        chroma = material.chroma
+        smooth = np.zeros_like(chroma)
+        if lit:  # from the clean material's own pixels only, not the boundary's blend
+            weathered = (material.degree > 1.0 - PURE).astype(np.float32)
+            smooth = np.stack([split_materials(chroma[:, :, c], weathered, material.region, 0.0)
+                               for c in range(2)], axis=-1)
+        rows, cols = np.maximum(source[:, :, 0], 0), np.maximum(source[:, :, 1], 0)
+        copied = smooth + (chroma - smooth)[rows, cols]
         return fine, np.where(region[:, :, None], copied, self.chroma).astype(np.float32)
 
     def _source_mask(self, weathering: bool) -> np.ndarray:
@@ -430,7 +442,7 @@ class WeatheringSession:
         target = self._target
         # M' = 1 - M (§4.2.4): smooth shading from the unweathered pixels.
         self.fine_deweather, self.chroma_deweather = self._synthesize(
-            target, self._source_mask(False), target.least, None)
+            target, self._source_mask(False), target.least, None, lit=True)
         self._deweather_ready = True
 
     # -- editing -------------------------------------------------------------------------
