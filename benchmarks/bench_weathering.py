@@ -199,7 +199,7 @@ def bench_host_session(repeat: int) -> None:
 
 
 def bench_two_materials(out: Path) -> None:
-    """Issue 21: one clean material with one weathered spot, ours beside Bandeira and Walter's."""
+    """Issue 21: one clean material with one weathered spot, with and without details."""
     import weathering_scenes as ws
 
     rows, sheet = [], []
@@ -208,23 +208,26 @@ def bench_two_materials(out: Path) -> None:
         rows.append([scene.title, "tuned" if scene.tuned else "held out",
                      "yes" if f["two materials"] else "no (B-W degrees)", f["growth"],
                      f["connected"], f["colours in rust"], f["relief / patch"],
-                     f["B-W relief / patch"], f["relief / B-W"], f["halo"], f["halo B-W"],
-                     f["halo dew"], f["steps"], f["steps B-W"], f["photo steps"],
+                     f["no-details relief / patch"], f["relief / no-details"], f["halo"], f["halo no-details"],
+                     f["halo dew"], f["steps"], f["steps no-details"], f["photo steps"],
                      f["clean degree p99"], f["dew dE"], f["dew texture"]])
         sheet.append((f"{scene.title} ({scene.licence})",
                       [scene.image, f["ours"].image, f["base"].image, f["dew"].image]))
-    print_table("Two-material surfaces (issue 21): weather 0.6 and deweather 1.0, ours and "
-                "Bandeira-Walter (no details) from the same run",
+    print_table("Two-material surfaces (issue 21): weather 0.6 and deweather 1.0, with and "
+                "without (--no-details) geometric details from the same run",
                 ["scene", "tuning", "two materials", "growth (new / patch)",
                  "new connected to spot", "colours in weathered p1-p99", "relief / patch",
-                 "B-W relief / patch", "relief / B-W (>= 1.5)", "halo px", "halo px B-W",
-                 "halo px deweathered", "far p99 step", "far p99 step B-W",
+                 "no-details relief / patch", "relief / no-details (>= 1.5)", "halo px", "halo px no-details",
+                 "halo px deweathered", "far p99 step", "far p99 step no-details",
                  "photo's p99 step", "clean degree p99", "deweathered dE to clean",
                  "deweathered relief / clean's"], rows,
                 note="New = clean pixels (truth < 0.02, or degree < 0.5 without truth) at degree "
                 ">= 0.9; relief = std of L* less its 2-px Gaussian; halo = pixels pushed beyond "
                 "both materials' 5th/95th L* by > 5; steps over clean pixels > 24 px from the "
-                "weathered area (nan: none that far). The thesis gives no figures for these.")
+                "weathered area (nan: none that far). --no-details is Bandeira and Walter's "
+                "rendering (reflectance only) on this method's degrees where two materials are "
+                "told; on the issue's scenes their degrees too (main) grow nothing to 0.9 and "
+                "leave 303 and 200 halo pixels. The thesis gives no figures for these.")
     path = out / "weathering_two_materials.png"
     ws.contact_sheet(sheet, path)
     print(f"contact sheet: {path}")

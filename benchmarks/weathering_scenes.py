@@ -152,7 +152,7 @@ def relief(lightness: np.ndarray) -> np.ndarray:
 
 
 def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **options) -> dict:
-    """The issue's figures for one scene: ours, Bandeira and Walter's and the deweathered."""
+    """The issue's figures for one scene: ours, ours without details and the deweathered."""
     import patina
 
     args = (scene.image, scene.roi, scene.least, scene.most)
@@ -208,12 +208,12 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
         "connected": connected,
         "colours in rust": float(inside) if new.any() else float("nan"),
         "relief / patch": float(r_out[new].std() / patch_relief) if new.any() else float("nan"),
-        "relief / B-W": float(r_out[new].std() / max(r_base[new].std(), 1e-9))
+        "relief / no-details": float(r_out[new].std() / max(r_base[new].std(), 1e-9))
         if new.any() else float("nan"),
-        "B-W relief / patch": float(r_base[new].std() / patch_relief) if new.any()
+        "no-details relief / patch": float(r_base[new].std() / patch_relief) if new.any()
         else float("nan"),
-        "halo": halo(light_out), "halo B-W": halo(light_base), "halo dew": halo(light_dew),
-        "steps": steps(light_out - light_in), "steps B-W": steps(light_base - light_in),
+        "halo": halo(light_out), "halo no-details": halo(light_base), "halo dew": halo(light_dew),
+        "steps": steps(light_out - light_in), "steps no-details": steps(light_base - light_in),
         "photo steps": steps(light_in),
         "clean degree p99": float(np.percentile(ours.initial_degree[clean], 99)),
         "dew dE": float(np.linalg.norm(lab_dew[dew_patch].mean(axis=0) - clean_mean))
@@ -224,7 +224,7 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
 
 
 def contact_sheet(rows: list[tuple[str, list[np.ndarray]]], path: Path, cell: int = 300,
-                  captions: tuple[str, ...] = ("input", "with details", "Bandeira-Walter",
+                  captions: tuple[str, ...] = ("input", "with details", "--no-details",
                                                "deweathered")) -> None:
     """One row per scene: its title, then each image scaled to ``cell`` wide, captioned."""
     from PIL import Image, ImageDraw

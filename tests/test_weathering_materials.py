@@ -20,6 +20,7 @@ from patina.weathering.appearance import (
     sample_color,
     sample_pixels,
 )
+from patina.weathering.decompose import split_materials
 
 PAINT = np.array([0.34, 0.47, 0.62], np.float32)   # blue-grey paint
 RUST = np.array([0.55, 0.27, 0.10], np.float32)    # rust brown
@@ -113,6 +114,44 @@ def test_growth_from_the_spot_with_the_rusts_colours_and_relief(scene, results):
     patch = relief(image)[rust].std()
     assert relief(ours.image)[new].std() >= 0.5 * patch         # and its relief
     assert relief(ours.image)[new].std() >= 1.5 * relief(base.image)[new].std()
+
+
+def test_the_fronts_edge_has_the_rusts_hues(scene, results):
+    # The rust's dark pits on a part-way W(d') at the front's edge were blue-black dots
+    # (hue p1 40.7 degrees against the rust's 47.1).
+    image, _, spot, roi = scene
+    ours = results["ours"]
+    new = (ours.degree >= 0.5) & (spot == 0) & (roi > 0)
+    edge = new & ndimage.binary_dilation(~new & (spot == 0), iterations=2)
+    rust = ndimage.binary_erosion(spot > 0, iterations=2)
+
+    def hues(lab):
+        return np.degrees(np.arctan2(lab[:, 2], lab[:, 1]))
+
+    low, high = np.percentile(hues(rgb_to_lab(image)[rust]), (1, 99))
+    got = np.percentile(hues(rgb_to_lab(ours.image)[edge]), (1, 99))
+    assert edge.sum() > 100
+    assert got[0] >= low - 2 and got[1] <= high + 2
+
+
+def test_the_lighting_under_the_patch_meets_the_clean_materials_all_round():
+    # A dark groove above the patch and a light falloff across it: a wide average
+    # there took in the groove (0.019 darker on average, 0.067 at worst: a grey ghost
+    # when deweathering); a clean island inside the patch is not the clean lighting.
+    height, width = 96, 128
+    yy, xx = np.mgrid[:height, :width]
+    lighting = np.ones((height, width), np.float32)
+    lighting[14:20] = 0.5
+    lighting *= (0.8 + 0.4 * xx / width).astype(np.float32)
+    patch = np.hypot(xx - 64, yy - 50) <= 22
+    degree = patch.astype(np.float32)
+    degree[49:51, 63:65] = 0.0
+    shading = np.where(patch, 0.3, lighting).astype(np.float32)
+    shading[49:51, 63:65] = 3.0
+    coarse = split_materials(shading, degree, np.ones_like(patch), 0.01)
+    inside = degree > 0
+    error = (coarse - lighting)[inside]
+    assert np.abs(error).max() < 0.04 and abs(error.mean()) < 0.005
 
 
 def test_no_halo(scene, results):
