@@ -140,13 +140,19 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
     read as clean slate, whose a*b* the inpainting spread as a green tint).
     """
     clean = region & (degree <= clean_below)
-    clean &= ~ndimage.binary_fill_holes(region & ~clean)
     weight = np.where(region, 1.0 - degree, 0.0).astype(np.float32)
     own = (blur(shading * weight, MATERIAL_SIGMA) /
            np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)).astype(np.float32)
-    if clean.any():
-        light = cv2.inpaint(own, (~clean).view(np.uint8), LIGHTING_RADIUS, cv2.INPAINT_NS)
-    else:
-        light = np.full_like(own, float(shading[region].mean()))
+    light = own.copy()
+    ys, xs = np.nonzero(region & ~clean)
+    if not clean.any():
+        light[:] = float(shading[region].mean())
+    elif len(ys):  # the other material's box, and the inpainting's reach around it
+        reach = LIGHTING_RADIUS + 2
+        box = (slice(max(ys.min() - reach, 0), ys.max() + reach + 1),
+               slice(max(xs.min() - reach, 0), xs.max() + reach + 1))
+        known = clean[box] & ~ndimage.binary_fill_holes(region[box] & ~clean[box])
+        light[box] = cv2.inpaint(own[box], (~known).view(np.uint8), LIGHTING_RADIUS,
+                                 cv2.INPAINT_NS)
     out = degree * light + (1.0 - degree) * own
     return np.where(region, out, shading).astype(np.float32)
