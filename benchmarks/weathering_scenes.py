@@ -107,7 +107,8 @@ def scenes() -> list[Scene]:
     """The issue's two scenes and eight collected two-material surfaces.
 
     ``tuned``: the issue's two scenes (and the suite's synthetic plate) were
-    looked at while choosing the method's constants; the others are held out.
+    looked at while choosing the method's constants, and concrete + moss and
+    plaster + mud while choosing the test for stages; the others are held out.
     """
     rust = _texture("textures/gimp/gimp-data-extras_rust.png")
     moss = _photo("photos/weathered/OneStandsOut_2560x1600.jpg", 0.3, (40, 40, 280, 280))
@@ -130,13 +131,13 @@ def scenes() -> list[Scene]:
         _pasted("cement block + grime", cement, dirt, (200, 110), 40, 3,
                 "CC BY-SA 3.0 (Achim Hering) + " + gpl, tuned=False),
         _pasted("concrete + moss", concrete, moss, (70, 120), 35, 4,
-                "CC BY 4.0 (Freespace) + LGPL-3 (plasma-workspace-wallpapers)", tuned=False),
+                "CC BY 4.0 (Freespace) + LGPL-3 (plasma-workspace-wallpapers)"),
         _pasted("wood planks + grime", planks, dirt, (300, 100), 40, 5,
                 "LGPL-3 (plasma-workspace-wallpapers) + " + gpl, tuned=False),
         _pasted("slate + moss", slate, log_moss, (190, 120), 45, 6,
                 "GPL (gimp-data) + GPL-2+ (tuxpaint-data)", tuned=False),
         _pasted("plaster + dried mud", wall, mud, (150, 160), 45, 7,
-                "GPL/LGPL (krita-data) + " + gpl, tuned=False),
+                "GPL/LGPL (krita-data) + " + gpl),
         _pasted("worn metal + rust", metal, rust, (250, 130), 45, 8, gpl, tuned=False),
         _stained_concrete(),
     ]

@@ -116,6 +116,25 @@ def test_growth_from_the_spot_with_the_rusts_colours_and_relief(scene, results):
     assert relief(ours.image)[new].std() >= 1.5 * relief(base.image)[new].std()
 
 
+def test_only_the_picked_spot_grows():
+    # A second, smaller rust spot on the plate is weathered material too, but the
+    # growth comes from the most-weathered pick: a plaster's dark pits read as mud
+    # seeded grey-ringed blobs all over it (growth 0.04 -> 0.96 of the patch there).
+    image, _, spot = plate()
+    yy, xx = np.mgrid[: SIZE[0], : SIZE[1]]
+    other = np.hypot(xx - 30, yy - 95) <= 6
+    image = np.where(other[:, :, None], image[CENTRE[1], CENTRE[0]], image).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    out = patina.weather(image, roi, LEAST, MOST, amount=0.6)
+    assert out.initial_degree[ndimage.binary_erosion(other, iterations=2)].min() >= 0.99
+    around = ndimage.binary_dilation(other, iterations=6) & \
+        ~ndimage.binary_dilation(other, iterations=2)
+    assert out.degree[around].max() < 0.05   # rust, that does not spread
+    grown = (out.degree >= 0.9) & (spot == 0) & ~other
+    assert grown.sum() >= 0.5 * spot.sum()                   # while the picked spot does
+
+
 def test_the_fronts_edge_has_the_rusts_hues(scene, results):
     # The rust's dark pits on a part-way W(d') at the front's edge were blue-black dots
     # (hue p1 40.7 degrees against the rust's 47.1).

@@ -32,7 +32,7 @@ MAP_DISTANCE = 0.5  # the appearance map's pixels: this far from the samples' li
 # outside it that may look intermediate before the photo counts as holding stages, and the
 # ridge (in Lab units squared) added to each material's covariance.
 BAND = 2
-STAGES_UNCERTAIN, STAGES_PROJECTED = 0.05, 0.10
+STAGES_UNCERTAIN, STAGES_PROJECTED = 0.05, 0.095
 RIDGE = 1.0
 
 
@@ -198,9 +198,10 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
     holds intermediate stages: away from the boundary, more than
     ``STAGES_UNCERTAIN`` of the region's pixels are of an uncertain material
     (posterior 0.05 to 0.95; lichen on bark: 30 %) or more than
-    ``STAGES_PROJECTED`` project between 0.25 and 0.75 (the rusting gear: 14 %;
-    a textured clean stone or plaster: 3 to 6 %, its own shading), or one
-    material has under 16 pixels.
+    ``STAGES_PROJECTED`` project between 0.25 and 0.75 after a 5 x 5 median
+    (the rusting gear: 11.7 %, whose stages are areas; a rough plaster and a
+    concrete: 3.5 and 7.4 %, 15.5 and 10.4 % unfiltered: their own shading's
+    scattered pits), or one material has under 16 pixels.
     """
     features = (lab * np.array([luminance_weight, 1.0, 1.0], np.float32))[region]
     projected = degree[region]
@@ -224,7 +225,8 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
     uncertain = np.zeros(region.shape, bool)
     uncertain[region] = np.abs(ratio) < np.log(19.0)
     inner = region & ~band
-    projected_between = inner & (degree > 0.25) & (degree < 0.75)
+    smooth = cv2.medianBlur(np.clip(degree, 0.0, 1.0).astype(np.float32), 5)
+    projected_between = inner & (smooth > 0.25) & (smooth < 0.75)
     if (inner & uncertain).sum() > STAGES_UNCERTAIN * region.sum() \
             or projected_between.sum() > STAGES_PROJECTED * region.sum():
         return degree, False

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..errors import InputError
@@ -22,6 +23,7 @@ from ..validate import (
     split_alpha,
 )
 from .appearance import (
+    POINT_RADIUS,
     AppearanceMap,
     degree_map,
     like_the_samples,
@@ -127,6 +129,24 @@ def _point(sample: object, origin: tuple[int, int]) -> tuple[int, int] | None:
 def _centre(pixels: np.ndarray) -> tuple[float, float]:
     ys, xs = np.nonzero(pixels)
     return float(xs.mean()), float(ys.mean())
+
+
+def _from_the_spot(degree: np.ndarray, spot: tuple[float, float]) -> np.ndarray:
+    """``degree`` on the weathered parts (degree >= 0.5) connected to ``spot`` (x, y), else 0.
+
+    Two materials grow from the most-weathered spot (issue 21): a textured
+    plaster's darkest pits, read as the weathered material, seeded blobs of
+    mud all over it, each ringed by the boundary's grey. Where no weathered
+    part lies within POINT_RADIUS of the spot, every one seeds.
+    """
+    _, parts = cv2.connectedComponents((degree >= 0.5).astype(np.uint8), connectivity=8)
+    x, y = round(spot[0]), round(spot[1])
+    near = parts[max(y - POINT_RADIUS, 0):y + POINT_RADIUS + 1,
+                 max(x - POINT_RADIUS, 0):x + POINT_RADIUS + 1]
+    touched = np.unique(near[near > 0])
+    if not touched.size:
+        return degree
+    return np.where(np.isin(parts, touched), degree, 0.0).astype(np.float32)
 
 
 def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
@@ -319,7 +339,8 @@ class WeatheringSession:
         spread = max(1.0, self.params.spread / 100 * max(region.shape))
         self._front = self.blend = target.two_materials and not self.transfer
         high = FRONT_RATE_HIGH if self._front else RATE_HIGH
-        self._rate = {True: growth_rate(self.start, region, spread, high=high),
+        seeds = _from_the_spot(self.start, target.most) if self._front else self.start
+        self._rate = {True: growth_rate(seeds, region, spread, high=high),
                       False: growth_rate(1.0 - self.start, region, spread, high=high)}
         self.degree = self.start.copy()
         self._out = self._source.copy()
