@@ -13,19 +13,27 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import pairwise
 
+import cv2
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from ..errors import InputError
 
-__all__ = ["AppearanceMap", "degree_map", "like_the_samples", "region_mask", "sample_color",
-           "sample_pixels"]
+__all__ = ["AppearanceMap", "degree_map", "like_the_samples", "material_degree", "region_mask",
+           "sample_color", "sample_pixels"]
 
 # Two samples closer than this (Delta E, after the luminance weight) are "the same colour".
 MIN_SAMPLE_DISTANCE = 2.0
 POINT_RADIUS = 2  # a picked point averages the region's pixels in its 5 x 5 window
 POINT_TOLERANCE = 10.0  # ... those within this Delta E of the picked pixel
 MAP_DISTANCE = 0.5  # the appearance map's pixels: this far from the samples' line, at most
+# Two materials (issue 21): the boundary band's half-width, the share of the region's pixels
+# outside it that may look intermediate before the photo counts as holding stages, and the
+# ridge (in Lab units squared) added to each material's covariance.
+BAND = 2
+STAGES_UNCERTAIN, STAGES_PROJECTED = 0.05, 0.095
+RIDGE = 1.0
 
 
 def region_mask(roi: np.ndarray, name: str = "roi") -> np.ndarray:
@@ -136,6 +144,97 @@ def like_the_samples(lab: np.ndarray, least: np.ndarray, most: np.ndarray, *,
     return np.linalg.norm(offset, axis=-1) <= MAP_DISTANCE * np.linalg.norm(axis)
 
 
+FIT_PIXELS = 40_000  # the materials' Gaussians are refitted on this many of the region's pixels
+
+
+def _gaussian(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Mean, inverse covariance (ridged) and log-determinant of ``values`` (N, 3)."""
+    cov = np.cov(values.T.astype(np.float64)) + RIDGE * np.eye(3)
+    return values.mean(axis=0).astype(np.float32), np.linalg.inv(cov).astype(np.float32), \
+        float(np.linalg.slogdet(cov)[1])
+
+
+@njit(cache=True, nogil=True)
+def _log_ratio_rows(features, mean0, inverse0, logdet0, mean1, inverse1, logdet1
+                    ):  # pragma: no cover - compiled
+    out = np.empty(features.shape[0], np.float32)
+    for n in range(features.shape[0]):
+        q0 = 0.0
+        q1 = 0.0
+        for i in range(3):
+            ci0 = features[n, i] - mean0[i]
+            ci1 = features[n, i] - mean1[i]
+            for j in range(3):
+                q0 += inverse0[i, j] * ci0 * (features[n, j] - mean0[j])
+                q1 += inverse1[i, j] * ci1 * (features[n, j] - mean1[j])
+        out[n] = 0.5 * (q1 - q0) + 0.5 * (logdet1 - logdet0)
+    return out
+
+
+def _log_ratio(features: np.ndarray, clean: tuple, weathered: tuple) -> np.ndarray:
+    """log p(x | clean) - log p(x | weathered) of each row of ``features``."""
+    return _log_ratio_rows(np.ascontiguousarray(features, np.float32), *clean, *weathered)
+
+
+def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
+                    luminance_weight: float) -> tuple[np.ndarray, bool]:
+    """The degree of a surface of two materials, from the material and not the shading.
+
+    Bandeira and Walter's degree is a pixel's place between the two sample
+    colours (:func:`degree_map`), which suits a photo that holds every stage
+    between them (lichen on bark, a rusting gear). On one clean material with
+    one weathered spot it reads shading as weathering: a groove's or a shadow's
+    darker paint lies part-way towards dark rust, and so do the rust's own
+    pits, so W_l of those degrees (Eq. 4.1) is the darkest paint and rust and
+    growing rust rings itself with them (issue 21). Here each material is a
+    Gaussian in the weighted L*a*b* (its own spread of shading and texture),
+    fitted from the projection's two halves and refitted three times (on up to
+    FIT_PIXELS of the region's pixels); a pixel's degree is its material (0 or
+    1) and, within ``BAND`` pixels of the boundary between them, the
+    boundary's own blend (the labels blurred by one pixel), so that the
+    appearance map's intermediate degrees are the photo's own boundary pixels.
+
+    Returns ``(degree, True)``, or ``(degree, False)`` unchanged where the photo
+    holds intermediate stages: away from the boundary, more than
+    ``STAGES_UNCERTAIN`` of the region's pixels are of an uncertain material
+    (posterior 0.05 to 0.95; lichen on bark: 30 %) or more than
+    ``STAGES_PROJECTED`` project between 0.25 and 0.75 after a 5 x 5 median
+    (the rusting gear: 11.7 %, whose stages are areas; a rough plaster and a
+    concrete: 3.5 and 7.4 %, 15.5 and 10.4 % unfiltered: their own shading's
+    scattered pits), or one material has under 16 pixels.
+    """
+    features = (lab * np.array([luminance_weight, 1.0, 1.0], np.float32))[region]
+    projected = degree[region]
+    fit = slice(None, None, max(1, len(features) // FIT_PIXELS))
+    sample, weathered = features[fit], projected[fit] >= 0.5
+    for _ in range(3):
+        if weathered.sum() < 16 or (~weathered).sum() < 16:
+            return degree, False
+        models = _gaussian(sample[~weathered]), _gaussian(sample[weathered])
+        weathered = _log_ratio(sample, *models) < 0
+    if weathered.sum() < 16 or (~weathered).sum() < 16:
+        return degree, False
+    models = _gaussian(sample[~weathered]), _gaussian(sample[weathered])
+    ratio = _log_ratio(features, *models)
+    label = np.zeros(region.shape, bool)
+    label[region] = ratio < 0
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    band = region & (cv2.dilate(label.view(np.uint8), cross, iterations=BAND) > 0) \
+        & (cv2.dilate((region & ~label).view(np.uint8), cross, iterations=BAND) > 0)
+    # Posterior of 0.05 to 0.95: |log ratio| below log(19).
+    uncertain = np.zeros(region.shape, bool)
+    uncertain[region] = np.abs(ratio) < np.log(19.0)
+    inner = region & ~band
+    smooth = cv2.medianBlur(np.clip(degree, 0.0, 1.0).astype(np.float32), 5)
+    projected_between = inner & (smooth > 0.25) & (smooth < 0.75)
+    if (inner & uncertain).sum() > STAGES_UNCERTAIN * region.sum() \
+            or projected_between.sum() > STAGES_PROJECTED * region.sum():
+        return degree, False
+    blend = cv2.GaussianBlur(label.astype(np.float32), (0, 0), 1.0,
+                             borderType=cv2.BORDER_REFLECT)
+    return np.where(band, blend, label).astype(np.float32), True
+
+
 @dataclass(frozen=True)
 class AppearanceMap:
     """Mean L*a*b* of a region's pixels per weathering degree (§4.1).
@@ -151,9 +250,17 @@ class AppearanceMap:
     table: np.ndarray
 
     @classmethod
-    def build(cls, lab: np.ndarray, degree: np.ndarray, region: np.ndarray, bins: int
-              ) -> AppearanceMap:
-        """The map from the region's pixels (``lab``, ``degree`` of the same shape)."""
+    def build(cls, lab: np.ndarray, degree: np.ndarray, region: np.ndarray, bins: int, *,
+              robust: bool = False) -> AppearanceMap:
+        """The map from the region's pixels (``lab``, ``degree`` of the same shape).
+
+        ``robust``: the two end bins' average is their median (two materials,
+        issue 21: a rust's black pits or a siding's grooves are that material's
+        shading, not its reflectance, and the mean let them darken W_l by 7 L*).
+        The bins between keep the mean of the boundary's pixels, a blend of the
+        two materials as the photo's boundary is; their per-channel medians,
+        of two colours' pixels, were a grey that ringed the grown rust.
+        """
         index = np.minimum((degree[region] * bins).astype(np.int64), bins - 1)
         counts = np.bincount(index, minlength=bins).astype(np.float64)
         table = np.empty((bins, 3))
@@ -163,8 +270,12 @@ class AppearanceMap:
         centres = (np.arange(bins) + 0.5) / bins
         filled = weight > 1e-6 * max(1.0, counts.max())
         values = lab[region].astype(np.float64)
+        medians = {end: np.median(values[index == end], axis=0)
+                   for end in ((0, bins - 1) if robust else ()) if counts[end]}
         for c in range(3):
             sums = np.bincount(index, weights=values[:, c], minlength=bins)
+            for end, median in medians.items():
+                sums[end] = counts[end] * median[c]
             mean = ndimage.gaussian_filter1d(sums, 1.0, mode="nearest")[filled] / weight[filled]
             table[:, c] = np.interp(centres, centres[filled], mean)
         # W_l divides I_l (Eq. 4.1): keep it away from 0 for black pixels.

@@ -21,11 +21,15 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from numba import njit
+from scipy import ndimage
 
-__all__ = ["decompose", "local_extrema"]
+from .render import blur
+
+__all__ = ["decompose", "local_extrema", "split_materials"]
 
 # Edge sensitivity of the envelope interpolation: a fraction of the shading's 5-95 % range.
 EDGE_COLOR = 0.5
+REACHED = 1e-3  # interpolation weight below which no extremum reaches a pixel
 
 
 @njit(cache=True, nogil=True)
@@ -65,9 +69,15 @@ def _envelopes(image: np.ndarray, is_max: np.ndarray, is_min: np.ndarray, spatia
                      np.where(is_min, image, 0.0), is_min], axis=-1).astype(np.float32)
     smooth = cv2.ximgproc.dtFilter(image, data, spatial, color, mode=cv2.ximgproc.DTF_RF,
                                    numIters=3)
-    # Extrema keep their own value: Subr's interpolation constraints are hard.
-    upper = np.where(is_max, image, smooth[:, :, 0] / np.maximum(smooth[:, :, 1], 1e-6))
-    lower = np.where(is_min, image, smooth[:, :, 2] / np.maximum(smooth[:, :, 3], 1e-6))
+    # Extrema keep their own value: Subr's interpolation constraints are hard. A pixel that
+    # no extremum reaches (a smooth gradient: a painted plate's lighting) oscillates at no
+    # scale here, so both envelopes are the pixel itself; dividing the vanishing weights
+    # there made the coarse shading 0 and put all of the lighting into the fine features.
+    reached_max, reached_min = smooth[:, :, 1] > REACHED, smooth[:, :, 3] > REACHED
+    upper = np.where(is_max | ~reached_max, image,
+                     smooth[:, :, 0] / np.maximum(smooth[:, :, 1], REACHED))
+    lower = np.where(is_min | ~reached_min, image,
+                     smooth[:, :, 2] / np.maximum(smooth[:, :, 3], REACHED))
     return upper, lower
 
 
@@ -98,3 +108,51 @@ def decompose(shading: np.ndarray, scales: tuple[int, ...], smoothness: float
     coarse = mean
     fine = (np.asarray(shading, np.float32) - coarse).astype(np.float32)
     return coarse, fine
+
+
+MATERIAL_SIGMA = 4.0  # the clean material's own smooth shading: a Gaussian of this (pixels)
+LIGHTING_RADIUS = 5  # the inpainting's radius, carrying that lighting in under the other
+
+
+def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
+                    clean_below: float) -> np.ndarray:
+    """Coarse features S_c of Eq. 4.2 on a surface of two materials (issue 21).
+
+    Subr et al.'s split at the thesis's fine scale leaves a rust's pits and
+    blotches, a few pixels across, in S_c: Eq. 4.4 then brought new rust a
+    fifth of the rust's relief, and Eq. 4.5 left its blotches behind as a
+    ghost. Here S_c is the lighting: on the clean material its own shading
+    smoothed (a Gaussian of MATERIAL_SIGMA over its own pixels); under the
+    weathered one the clean material's lighting carried in from the
+    boundary (Bertalmio's Navier-Stokes inpainting, ``cv2.inpaint``, which
+    continues its level lines, so that it meets the clean
+    material's light all round the patch: a wide average there, across a
+    siding's groove and the bright board beside it, left a grey ghost of the
+    patch when deweathering), blended by the degree d. S_f = S - S_c then
+    holds all of the weathered material's look relative to the light: its
+    relief at every scale and its darkness against its reflectance W_l(1),
+    so that S + S'_f (Eq. 4.4) on a clean pixel gives the rust as it would
+    look under that pixel's light, and S_c + S'_f (Eq. 4.5) the clean
+    material under the rust's.
+
+    ``clean_below``: degrees at most this are the clean material's own pixels,
+    but for islands of them inside the other material (a moss's pale blades
+    read as clean slate, whose a*b* the inpainting spread as a green tint).
+    """
+    clean = region & (degree <= clean_below)
+    weight = np.where(region, 1.0 - degree, 0.0).astype(np.float32)
+    own = (blur(shading * weight, MATERIAL_SIGMA) /
+           np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)).astype(np.float32)
+    light = own.copy()
+    ys, xs = np.nonzero(region & ~clean)
+    if not clean.any():
+        light[:] = float(shading[region].mean())
+    elif len(ys):  # the other material's box, and the inpainting's reach around it
+        reach = LIGHTING_RADIUS + 2
+        box = (slice(max(ys.min() - reach, 0), ys.max() + reach + 1),
+               slice(max(xs.min() - reach, 0), xs.max() + reach + 1))
+        known = clean[box] & ~ndimage.binary_fill_holes(region[box] & ~clean[box])
+        light[box] = cv2.inpaint(own[box], (~known).view(np.uint8), LIGHTING_RADIUS,
+                                 cv2.INPAINT_NS)
+    out = degree * light + (1.0 - degree) * own
+    return np.where(region, out, shading).astype(np.float32)
