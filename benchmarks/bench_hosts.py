@@ -15,7 +15,7 @@ that fresh fit's (the propagation tests' update tolerance is 0.95).
         [--only core|gimp]
 
 ``--only core`` runs the same scene without GIMP (no root needed): the job
-through ``run_job`` in this Python and through a kept ``python -m patina.bridge
+through ``run_job`` in this Python and through a kept ``python -m patina.hosts.server
 --serve``, each with a session, against ``patina.segment``'s fresh fit.
 """
 

@@ -243,7 +243,7 @@ def test_bridge_answers_a_malformed_job_with_a_job_error(tmp_path, files, match)
     """A job file is outside input: each malformation is a job error (exit 2), no traceback."""
     import json
 
-    from patina import bridge
+    from patina.hosts import server
 
     for name, content in files.items():
         if content in ("int32", "short"):
@@ -264,7 +264,7 @@ def test_bridge_answers_a_malformed_job_with_a_job_error(tmp_path, files, match)
         (tmp_path / "job.json").write_text(json.dumps(doc))
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        code = bridge.run(str(tmp_path), watch_stdin=False)
+        code = server.run(str(tmp_path), watch_stdin=False)
     assert code == 2, (stdout.getvalue(), stderr.getvalue())
     last = stdout.getvalue().strip().splitlines()[-1]
     assert last.startswith("error ") and match in last and "internal" not in last, last

@@ -1,4 +1,4 @@
-"""Running jobs in-process and through `python -m patina.bridge`: same result, errors, cancel."""
+"""Jobs in-process and through `python -m patina.hosts.server`: same result, errors, cancel."""
 
 import subprocess
 import sys
@@ -116,7 +116,7 @@ def test_bridge_stops_when_stdin_closes(tmp_path, wall):
     from patina.hosts import save_request
 
     save_request(tmp_path, stains_request(wall, water_amount=3000.0), VERSION)
-    out = subprocess.run([sys.executable, "-m", "patina.bridge", "run", "--watch-stdin",
+    out = subprocess.run([sys.executable, "-m", "patina.hosts.server", "run", "--watch-stdin",
                           str(tmp_path)], stdin=subprocess.DEVNULL, capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 3 and out.stdout.splitlines()[-1] == "cancelled"

@@ -246,7 +246,7 @@ def test_socket_bridge_survives_a_client_that_hangs_up_mid_job(scene, tmp_path):
 
     image, strokes, _ = scene
     path = tmp_path / "b.sock"
-    server = subprocess.Popen([sys.executable, "-m", "patina.bridge", "--serve", "--socket",
+    server = subprocess.Popen([sys.executable, "-m", "patina.hosts.server", "--serve", "--socket",
                                str(path)])
     try:
         for _ in range(600):

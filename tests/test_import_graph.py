@@ -18,7 +18,7 @@ CORE = ("patina.inputs", "patina.image", "patina.validate", "patina.errors", "pa
         "patina.specs", "patina.naming", "patina.stains", "patina.weathering",
         "patina.reflection", "patina.propagation")
 #: What sits above the core.
-ABOVE = ("patina.hosts", "patina.commands", "patina.bridge", "patina.cli")
+ABOVE = ("patina.hosts", "patina.commands", "patina.hosts.server", "patina.cli")
 
 
 def _module(path: Path) -> str:

@@ -220,7 +220,7 @@ def test_bridge_mode_reads_the_shapes_in_the_kept_bridge(bridge_mode):
     for _ in range(2):
         (new,) = adapter.run("water_stains", doc, node=photo, water_amount=60.0, seed=1)
         assert np.abs(stored(new) - want).max() <= 1 / 255
-    assert bridge_mode == [[sys.executable, "-m", "patina.bridge", "--serve"]]
+    assert bridge_mode == [[sys.executable, "-m", "patina.hosts.server", "--serve"]]
     bad = doc.createVectorLayer("terminal")
     bad.add_path("path1", "M 0 10 L 1e400 10")
     doc.rootNode().addChildNode(bad, photo)

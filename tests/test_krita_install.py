@@ -119,7 +119,7 @@ def test_kept_bridge_reads_shapes_between_jobs(tmp_path):
     folder.mkdir()
     (folder / "paths.json").write_text(json.dumps({"version": patina.__version__,
                                                    "svgs": {"a": 1}}))
-    out = subprocess.run([sys.executable, "-m", "patina.bridge", "--serve"],
+    out = subprocess.run([sys.executable, "-m", "patina.hosts.server", "--serve"],
                          input=f"paths {folder}\n", capture_output=True, text=True, timeout=120)
     assert out.returncode == 0
     assert out.stdout.startswith("error bridge: expected a list of SVG texts")

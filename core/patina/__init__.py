@@ -15,8 +15,8 @@ Modules: the methods :mod:`.stains`, :mod:`.weathering`, :mod:`.reflection` and
 :mod:`.specs` (every method's parameters, written once) and :mod:`.samples`
 (the bundled photos); above them, :mod:`.cli` with :mod:`.commands` (the
 ``patina`` command, also ``python -m patina``: :mod:`.__main__`), :mod:`.hosts`
-(the layer the GIMP and Krita plug-ins use) and :mod:`.bridge` (the process
-a plug-in runs the core in).
+(the layer the GIMP and Krita plug-ins use, with :mod:`.hosts.server`, the
+process a plug-in runs the core in).
 
 Only :mod:`.errors` is imported at once: everything else (numpy, OpenCV, and
 the methods, which pull in torch and numba) loads on first use, so that the

@@ -583,7 +583,7 @@ def menu_and_docker():
 
 
 def count_bridges():
-    """Record every ``patina.bridge`` process Krita's Python starts from now on (the list)."""
+    """Record every ``patina.hosts.server`` process Krita's Python starts from now on (the list)."""
     import subprocess
 
     started = []
@@ -591,7 +591,7 @@ def count_bridges():
 
     class Counted(popen):
         def __init__(self, command, *args, **kwargs):
-            if any("patina.bridge" in str(part) for part in command):
+            if any("patina.hosts.server" in str(part) for part in command):
                 started.append([str(part) for part in command[1:]])
             super().__init__(command, *args, **kwargs)
 

@@ -79,7 +79,7 @@ def test_cancel_in_the_status_bar_stops_the_work(root, mode):
     root.host_path(out).unlink(missing_ok=True)
     root.host_path(GO).unlink(missing_ok=True)
     root.set_in_process(mode == "in-process")
-    worker, session = "patina-gimp.py", "patina.bridge --serve --socket"
+    worker, session = "patina-gimp.py", "patina.hosts.server --serve --socket"
     code = f"import gimp_ui; gimp_ui.cancel_case('{out}', '{ready}', '{GO}')"
     try:
         with gimp_ui(root, code, ready) as display:
@@ -91,7 +91,7 @@ def test_cancel_in_the_status_bar_stops_the_work(root, mode):
                 workers = _processes(root, worker)
                 if not workers:  # the session process of an earlier GIMP may still be ending
                     return None
-                mine = f"patina.bridge --serve --socket .* --parent {_parent(workers[0])}"
+                mine = f"patina.hosts.server --serve --socket .* --parent {_parent(workers[0])}"
                 servers = _processes(root, mine)
                 return mine if any(_cpu_seconds(pid) > 1.0 for pid in servers) else None
 

@@ -83,7 +83,7 @@ def test_bridge_mode_starts_one_bridge_for_jobs_and_shapes(report):
     if report["mode"] == "in-process":
         assert report["bridges_started"] == []
     else:
-        assert report["bridges_started"] == [["-m", "patina.bridge", "--serve"]]
+        assert report["bridges_started"] == [["-m", "patina.hosts.server", "--serve"]]
 
 
 def test_results_equal_the_core(report):

@@ -71,7 +71,7 @@ def report(plugins: Path) -> list[tuple[str, str]]:
     if host_python and python_ok(host_python, "-c", "import patina, sys; "
                                  f"sys.exit(patina.__version__ != {version!r})")[0]:
         return [*rows, ("gimp mode", f"in-process ({host_python} imports Patina {version})")]
-    ok, line = python_ok(python, "-m", "patina.bridge", "check")
+    ok, line = python_ok(python, "-m", "patina.hosts.server", "check")
     state = f"bridge through {python}" if ok else f"broken: the bridge Python fails ({line})"
     return [*rows, ("gimp mode", state)]
 

@@ -115,7 +115,7 @@ def report(pykrita: Path, kritarc: Path | None = None) -> list[tuple[str, str]]:
         python = read_config(target)["python"]
     except JobError as err:
         return [*rows, ("krita bridge", f"broken: {err}")]
-    ok, line = python_ok(python, "-m", "patina.bridge", "check")
+    ok, line = python_ok(python, "-m", "patina.hosts.server", "check")
     # Krita's own Python is inside Krita: the plug-in runs in-process when it imports the core
     state = f"{python} (when Krita's Python cannot import Patina)" if ok else \
         f"broken: the bridge Python fails ({line})"

@@ -23,15 +23,15 @@ def install(host: str, folder: Path | None = None, python: str | None = None) ->
     Raises
     ------
     InputError
-        An unknown host, or a Python that cannot run ``-m patina.bridge``.
+        An unknown host, or a Python that cannot run ``-m patina.hosts.server``.
     """
     known = hosts()
     if host not in known:
         raise InputError("host", f"one of {', '.join(known)}", host)
     python = python or sys.executable
-    ok, line = python_ok(python, "-m", "patina.bridge", "check")
+    ok, line = python_ok(python, "-m", "patina.hosts.server", "check")
     if not ok:
-        raise InputError("--python", "a Python that can run `-m patina.bridge`", python, line)
+        raise InputError("--python", "a Python that can run `-m patina.hosts.server`", python, line)
     return known[host].install(folder or known[host].folder(), python)
 
 

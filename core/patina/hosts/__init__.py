@@ -9,7 +9,9 @@
   files kept with the image), the :class:`Host` protocol and :func:`collect`.
 - :mod:`.protocol`: rasters (raw bytes, no numpy needed), requests, results,
   the bridge's files and lines, :class:`JobError` and :class:`JobCancelled`.
-- :mod:`.remote`: running a job through ``python -m patina.bridge``.
+- :mod:`.remote`: running a job through ``python -m patina.hosts.server``.
+- :mod:`.server`: that command: the job server in the Python that has the core, for a
+  plug-in whose host Python has none.
 - :mod:`.run`: running a job with the core in this Python (:func:`run_job`),
   sessions kept per document; :mod:`.files`: the bytes of a ``file`` output.
 

@@ -228,7 +228,7 @@ def _write_files(folder: Path, prefix: str, blobs: dict[str, bytes]) -> dict[str
 
 
 def save_request(folder: str | Path, request: Request, version: str) -> None:
-    """Write ``request`` into ``folder`` for ``python -m patina.bridge run FOLDER``."""
+    """Write ``request`` into ``folder`` for ``python -m patina.hosts.server run FOLDER``."""
     folder = Path(folder)
     doc = {"version": version, "job": request.job, "params": request.params,
            "paths": request.paths, "values": request.values, "document": request.document,

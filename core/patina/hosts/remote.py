@@ -1,4 +1,4 @@
-"""Running a job in another Python, through ``python -m patina.bridge``.
+"""Running a job in another Python, through ``python -m patina.hosts.server``.
 
 For hosts whose own Python cannot import the core (no numpy or torch there):
 one long-lived bridge process per host session (:class:`Bridge`) runs the jobs
@@ -65,7 +65,7 @@ def read_config(folder: str | Path) -> dict:
 
 
 class Bridge:
-    """One long-lived ``python -m patina.bridge --serve`` process, for a host's session.
+    """One long-lived ``python -m patina.hosts.server --serve`` process, for a host's session.
 
     Jobs go to it one at a time (``run FOLDER`` lines, event lines back), so the
     core is imported once and the jobs' sessions (a learned network, a
@@ -122,7 +122,7 @@ class Bridge:
             if not self.alive:
                 self.close()
                 self._log = tempfile.TemporaryFile("w+", encoding="utf-8", errors="replace")
-                self._spawn([self.python, "-m", "patina.bridge", "--serve"],
+                self._spawn([self.python, "-m", "patina.hosts.server", "--serve"],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=1)
             self._reader, self._writer = self._proc.stdout, self._proc.stdin
             return
@@ -131,7 +131,8 @@ class Bridge:
         self.socket.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
         self._log = open(self.socket.with_suffix(".log"), "w+", encoding="utf-8",
                          errors="replace")
-        command = [self.python, "-m", "patina.bridge", "--serve", "--socket", str(self.socket)]
+        command = [self.python, "-m", "patina.hosts.server", "--serve", "--socket",
+                   str(self.socket)]
         if self.parent is not None:
             command += ["--parent", str(self.parent)]
         # --detach: the bridge serves from a process of its own session, not a child of this
@@ -326,7 +327,7 @@ def close_bridges() -> None:
 def run_remote(request: Request, python: str, version: str,
                progress: Callable[[float, str], None] | None = None, *,
                keep: bool = True) -> Result:
-    """Run ``request`` with ``python -m patina.bridge`` and return its result.
+    """Run ``request`` with ``python -m patina.hosts.server`` and return its result.
 
     Parameters
     ----------

@@ -8,7 +8,7 @@ written with the standard-library part of ``patina.hosts`` by ``patina
 install-plugin gimp`` from the installed core).
 
 GIMP starts a plug-in process per run, so the jobs run in one session
-process per GIMP (``python -m patina.bridge --serve --socket``), started by
+process per GIMP (``python -m patina.hosts.server --serve --socket``), started by
 the first run and ending with GIMP: it keeps each job's session (the segment
 job's learned network) for the next run on the same image. It runs in GIMP's
 own Python when that imports the Patina this plug-in was installed from

@@ -4,11 +4,11 @@ Everything here works on the document it is given and never on the user's
 interface, so :func:`run` serves scripts and the docker alike. The core runs in
 Krita's own Python when that can import it (Linux distribution builds use the
 system Python); otherwise (official builds ship no numpy) the job goes through
-``python -m patina.bridge`` to the Python named in ``patina-config.json`` next
+``python -m patina.hosts.server`` to the Python named in ``patina-config.json`` next
 to this file, written by ``patina install-plugin krita``, which also copies
 the standard-library part of ``patina.hosts`` here as ``patina_hosts``.
 
-Bridge mode keeps one ``python -m patina.bridge --serve`` process for Krita's
+Bridge mode keeps one ``python -m patina.hosts.server --serve`` process for Krita's
 session (``patina.hosts.bridge``), which also reads the vector shapes' SVG for
 the jobs with paths, and in-process mode keeps the jobs' sessions
 in Krita's own Python, so a job run again on the same layer (segmenting after
@@ -223,7 +223,7 @@ def svg_strokes(svgs: list[str]) -> list[list[tuple[list, list, bool]]]:
 
 
 def _bridge():
-    """The kept ``python -m patina.bridge --serve`` of the Python the config names."""
+    """The kept ``python -m patina.hosts.server --serve`` of the Python the config names."""
     config = hosts.read_config(HERE)
     return hosts.bridge(config["python"], config.get("version", ""))
 

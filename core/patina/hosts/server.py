@@ -1,11 +1,11 @@
-"""``python -m patina.bridge``: run a host's jobs in this Python.
+"""``python -m patina.hosts.server``: run a host's jobs in this Python.
 
 ::
 
-    python -m patina.bridge --serve                      # 'run FOLDER', 'paths FOLDER' lines
-    python -m patina.bridge --serve --socket PATH [--parent PID] [--detach]  # over a socket
-    python -m patina.bridge run [--watch-stdin] FOLDER   # FOLDER/job.json -> FOLDER/result.json
-    python -m patina.bridge check                        # prints this Python and Patina's version
+    python -m patina.hosts.server --serve                     # 'run FOLDER', 'paths FOLDER'
+    python -m patina.hosts.server --serve --socket PATH [--parent PID] [--detach]  # a socket
+    python -m patina.hosts.server run [--watch-stdin] FOLDER  # job.json -> result.json
+    python -m patina.hosts.server check                       # this Python, Patina's version
 
 ``--serve`` is what the plug-ins start, once per host session: it runs one job
 per ``run FOLDER`` line on stdin, each answered as ``run`` answers, keeps the
@@ -49,11 +49,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TextIO
 
-from . import __version__
-from .errors import Cancelled
-from .hosts import JobCancelled, JobError, load_request, progress_line, run_job, save_result
-from .hosts.remote import PATHS_FILE, STROKES_FILE
-from .hosts.run import svg_strokes
+from .. import __version__
+from ..errors import Cancelled
+from . import JobCancelled, JobError, load_request, progress_line, run_job, save_result
+from .remote import PATHS_FILE, STROKES_FILE
+from .run import svg_strokes
 
 __all__ = ["detached", "main", "paths_folder", "run_folder", "serve", "serve_socket"]
 
@@ -115,7 +115,7 @@ def _answer(events: _Events, work: Callable[[], None]) -> int:
     try:
         work()
     except JobCancelled as err:  # the log says so: a host that hung up hears nothing
-        print(f"patina.bridge: {err}", file=sys.stderr, flush=True)
+        print(f"patina.hosts.server: {err}", file=sys.stderr, flush=True)
         events.say("cancelled")
         return 3
     except JobError as err:
@@ -275,7 +275,7 @@ def detached(serve: Callable[[], int], path: Path, poll: float = 0.05) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m patina.bridge", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m patina.hosts.server", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--serve", action="store_true",
                         help="run the jobs named on stdin ('run FOLDER' lines) until it closes")
