@@ -24,7 +24,7 @@ $(PIN_FILE): FORCE
 $(STAMP): pyproject.toml $(PIN_FILE)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q "$(TORCH_PIN)" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(PY) -m pip install -q -e ".[test,dev]" "$(TORCH_PIN)"
+	$(PY) -m pip install -q -e ".[test,dev,dask]" "$(TORCH_PIN)"
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -9,12 +9,13 @@ bits. Colour conversions come from scikit-image.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import numbers
 import os
 import stat
 import struct
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,7 @@ __all__ = [
     "load",
     "load_as",
     "luminance",
+    "recorded_writes",
     "rgb_to_lab",
     "save",
     "srgb_to_linear",
@@ -339,6 +341,26 @@ def _file_mode(path: Path) -> int:
     return 0o666 & ~umask
 
 
+# The list write_files adds each written path to, in a recorded_writes() context.
+_WRITTEN: contextvars.ContextVar[list[Path] | None] = contextvars.ContextVar(
+    "patina_written", default=None)
+
+
+@contextlib.contextmanager
+def recorded_writes() -> Iterator[list[Path]]:
+    """Collect the paths that :func:`write_files` writes inside the ``with`` block.
+
+    ``patina batch`` uses it to learn the files each job wrote (every output of
+    every command goes through :func:`write_files`).
+    """
+    written: list[Path] = []
+    token = _WRITTEN.set(written)
+    try:
+        yield written
+    finally:
+        _WRITTEN.reset(token)
+
+
 def write_files(items: Iterable[tuple[PathLike, bytes]], names: Iterable[str] | None = None
                 ) -> None:
     """Write several files all or nothing: each to a temporary file in its folder, then rename.
@@ -381,6 +403,9 @@ def write_files(items: Iterable[tuple[PathLike, bytes]], names: Iterable[str] | 
             except OSError as err:
                 raise failed(label, path, err) from None
         done = True
+        record = _WRITTEN.get()
+        if record is not None:
+            record.extend(path for _, path, _ in staged)
     finally:
         if not done:
             for tmp, _, _ in staged:

@@ -59,14 +59,16 @@ def subrange(progress: Progress, start: float, stop: float) -> Progress:
 
 
 @contextmanager
-def tqdm_progress(description: str = "", *, disable: bool | None = None) -> Iterator[Progress]:
+def tqdm_progress(description: str = "", *, disable: bool | None = None,
+                  eta: bool = False) -> Iterator[Progress]:
     """A progress callback drawing a tqdm bar on stderr, for the CLI.
 
-    ``disable=None`` hides the bar when stderr is not a terminal.
+    ``disable=None`` hides the bar when stderr is not a terminal; ``eta`` adds the
+    time taken and tqdm's estimate of the time left (from the rate so far).
     """
     from tqdm import tqdm
 
-    layout = "{desc} {percentage:3.0f}%|{bar}| "
+    layout = "{desc} {percentage:3.0f}%|{bar}| " + ("{elapsed}<{remaining} " if eta else "")
     bar = tqdm(total=1000, desc=description, unit="‰", disable=disable, leave=False,
                bar_format=layout)
 

@@ -111,6 +111,11 @@ def _polylines(lines: object, name: str, shape: tuple[int, int], *, inside: bool
     return out
 
 
+# Measured peak: about 48 bytes per pixel besides the image's float32 copy (fields, density,
+# layer, composite).
+WORKING_SET_BYTES_PER_PIXEL = 48 + 4 * 4
+
+
 def water_stains(
     image: np.ndarray,
     sources: Sequence[np.ndarray],
@@ -217,9 +222,8 @@ def water_stains(
     >>> used.absorptivity, used.water_amount, used.roughness
     (0.1, 100.0, 5.0)
     """
-    # Measured peak: about 48 bytes per pixel besides the image's float32 copy (fields,
-    # density, layer, composite); refuse up front what cannot fit rather than fail part-way.
-    img = as_image(image, working_set=48 + 4 * 4)
+    # Refuse up front what cannot fit rather than fail part-way.
+    img = as_image(image, working_set=WORKING_SET_BYTES_PER_PIXEL)
     model = check_choice(model, "model", MODELS)
     height, width = img.shape[:2]
     params = _parameters(params, water_amount=water_amount, particle_size=particle_size,
