@@ -1,0 +1,139 @@
+"""Batch throughput: 24 stains jobs at 1024 x 768 on 1 and 2 local workers and a LocalCluster.
+
+Same run, side by side: each job alone in this (warm) process, the job file on
+a local pool of 1 and of 2 warm workers (target: 2 workers at least 1.7x one on
+a 2-core machine), and on a ``distributed.LocalCluster`` of two worker processes
+of one thread (target: within 15 % of the 2-worker pool; the cluster is started
+before the clock, as a cluster is already running when a batch is sent to it).
+Per-job overhead (target <= 0.2 s): the time from sending a job to a worker to its
+outcome, less the job's own work in the worker (the command, reading to writing).
+The last table estimates 100,000 images on N machines from the measured time and
+peak memory per image. The wall: the bundled cement-block photo, resized.
+
+    make bench BENCH_ARGS="batch"            # --jobs 24 (default)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import shlex
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from _common import print_table
+
+from patina import batch
+from patina.cli import main as patina_main
+from patina.image import save
+from patina.samples import load_sample
+
+SIZE = (1024, 768)
+SOURCE = "40,30 980,44"
+
+
+def _lines(folder: str, jobs: int) -> list[str]:
+    return [f"stains wall.png --source {shlex.quote(SOURCE)} --out {folder}/{k:02d}.png "
+            f"--seed {k}" for k in range(jobs)]
+
+
+def _timed(lines: list[str], cwd: Path, **kwargs) -> tuple[float, list[batch.Outcome]]:
+    start = time.perf_counter()
+    outcomes = batch.run(lines, cwd=cwd, **kwargs)
+    elapsed = time.perf_counter() - start
+    bad = [o.report_line() for o in outcomes if o.status != "done"]
+    if bad:
+        raise SystemExit("batch benchmark: jobs failed: " + "; ".join(bad))
+    return elapsed, outcomes
+
+
+def _same_bytes(cwd: Path, a: str, b: str, jobs: int) -> bool:
+    return all((cwd / a / f"{k:02d}.png").read_bytes() == (cwd / b / f"{k:02d}.png").read_bytes()
+               for k in range(jobs))
+
+
+def main(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(prog="bench_batch")
+    parser.add_argument("--jobs", type=int, default=24)
+    args, _ = parser.parse_known_args(argv)
+    load = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = Path(tmp)
+        wall = cv2.resize(load_sample("cement_blocks"), SIZE, interpolation=cv2.INTER_AREA)
+        save(cwd / "wall.png", np.clip(wall, 0, 1).astype(np.float32))
+        for name in ("alone", "one", "two", "dask"):
+            (cwd / name).mkdir()
+        # Alone, in this process once warm (the first run loads the kernels).
+        batch.warm()
+        alone = []
+        home = os.getcwd()
+        try:
+            os.chdir(cwd)
+            for line in _lines("alone", 3):
+                start = time.perf_counter()
+                patina_main([*shlex.split(line), "--quiet"])
+                alone.append(time.perf_counter() - start)
+        finally:
+            os.chdir(home)
+        t_alone = statistics.median(alone[1:])
+        # The pool of one first: RUSAGE_CHILDREN's peak is then its worker's.
+        t1, one = _timed(_lines("one", args.jobs), cwd, workers=1)
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+        t2, two = _timed(_lines("two", args.jobs), cwd, workers=2)
+        from distributed import LocalCluster
+
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster:
+            td, dask = _timed(_lines("dask", args.jobs), cwd, scheduler=cluster.scheduler_address)
+        same = (_same_bytes(cwd, "alone", "one", 3) and _same_bytes(cwd, "one", "two", args.jobs)
+                and _same_bytes(cwd, "one", "dask", args.jobs))
+    overhead = [o.wall - o.seconds for o in one[1:]]
+    work = statistics.median(o.seconds for o in one[1:])
+    uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    note = (f"{args.jobs} jobs `patina stains` at {SIZE[0]} x {SIZE[1]} (seeds 0..{args.jobs - 1}"
+            f"); load average before the run {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; after: "
+            f"{uptime}. Outputs identical in all four ways: {same}.")
+    rows = [
+        ("alone, in-process (warm)", t_alone * args.jobs, t_alone, 1.0),
+        ("pool, 1 worker", t1, t1 / args.jobs, 1.0),
+        ("pool, 2 workers", t2, t2 / args.jobs, t1 / t2),
+        ("LocalCluster, 2 workers x 1 thread", td, td / args.jobs, t1 / td),
+    ]
+    print_table(f"batch: {args.jobs} stains jobs (alone's total: its median job x the jobs)",
+                ("how", "wall s", "s per job", "speed-up over 1 worker"), rows, note=note)
+    print(f"2 workers / 1 worker: {t1 / t2:.2f}x (target >= 1.7x on 2 cores); LocalCluster / "
+          f"pool of 2: {td / t2:.2f} (target within 15 %: <= 1.15)")
+    print_table("batch: per-job overhead on the pool of 1 (job 1, the kernels' first load, left "
+                "out)", ("measure", "s"),
+                [("job's own work in the worker, median", work),
+                 ("job alone in-process, median", t_alone),
+                 ("overhead per job (sent -> outcome, less the work), median",
+                  statistics.median(overhead)),
+                 ("overhead per job, max", max(overhead)),
+                 ("pool start and first job's extra ((wall - sum of jobs' walls))",
+                  t1 - sum(o.wall for o in one))],
+                note="target: overhead per job <= 0.2 s")
+    _estimate(work, peak, t1 / t2)
+
+
+def _estimate(seconds: float, peak: int, scaling: float) -> None:
+    """100,000 images on N machines of 16 cores and 64 GiB, from the measured figures."""
+    cores, memory = 16, 64 * 2**30
+    per_machine = min(cores, int(memory // peak))
+    efficiency = min(1.0, scaling / 2)
+    rows = []
+    for machines in (1, 10, 100):
+        hours = 100_000 * seconds / (machines * per_machine * efficiency) / 3600
+        rows.append((machines, per_machine * machines, hours, hours * machines))
+    print_table("batch: estimate for 100,000 stains images at 1024 x 768",
+                ("machines", "workers", "hours", "machine-hours"), rows,
+                note=f"from {seconds:.2f} s per image (one worker, one core), peak worker "
+                f"memory {peak / 2**20:.0f} MiB, 16-core 64 GiB machines "
+                f"({per_machine} workers each), scaling efficiency {efficiency:.2f} (2 workers' "
+                "measured speed-up / 2)")
