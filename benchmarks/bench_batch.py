@@ -85,12 +85,12 @@ def main(argv: list[str]) -> None:
         # The pool of one first: RUSAGE_CHILDREN's peak is then its worker's.
         t1, one = _timed(_lines("one", args.jobs), cwd, workers=1)
         peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
-        t2, two = _timed(_lines("two", args.jobs), cwd, workers=2)
+        t2, _ = _timed(_lines("two", args.jobs), cwd, workers=2)
         from distributed import LocalCluster
 
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=None) as cluster:
-            td, dask = _timed(_lines("dask", args.jobs), cwd, scheduler=cluster.scheduler_address)
+            td, _ = _timed(_lines("dask", args.jobs), cwd, scheduler=cluster.scheduler_address)
         same = (_same_bytes(cwd, "alone", "one", 3) and _same_bytes(cwd, "one", "two", args.jobs)
                 and _same_bytes(cwd, "one", "dask", args.jobs))
     overhead = [o.wall - o.seconds for o in one[1:]]

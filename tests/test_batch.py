@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from patina import InputError, batch
+from patina.batch import memory, worker
 from patina.cli import main
 from patina.image import save
 
@@ -198,16 +199,16 @@ def test_default_workers_use_the_methods_estimates(tmp_path):
     _scene(tmp_path)
     stains = parser.parse_args(["stains", "wall.png", "--source", "1,1 5,5", "--out", "o.png"])
     segment = parser.parse_args(["segment", "wall.png", "--scribbles", "s.png", "--out", "o.png"])
-    assert batch._bytes_per_pixel(stains) == 24 + STAINS
-    assert batch._bytes_per_pixel(segment) == 24 + SEGMENT
-    assert batch._image_pixels(stains, str(tmp_path)) == 40 * 64
-    assert batch._image_pixels(stains, "/nonexistent") == 0
+    assert memory._bytes_per_pixel(stains) == 24 + STAINS
+    assert memory._bytes_per_pixel(segment) == 24 + SEGMENT
+    assert memory._image_pixels(stains, str(tmp_path)) == 40 * 64
+    assert memory._image_pixels(stains, "/nonexistent") == 0
 
 
 def test_a_worker_restores_the_global_random_states():
     batch.warm()
     first = np.random.random(3)  # noqa: NPY002 (the global generator a job could move)
-    batch._fresh_state()
+    worker._fresh_state()
     assert np.array_equal(np.random.random(3), first)  # noqa: NPY002
 
 

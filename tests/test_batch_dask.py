@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 
 from distributed import LocalCluster
+from test_batch import SOURCE, _scene
 
 from patina import batch
 from patina.cli import main
-from test_batch import SOURCE, _scene
 
 LINES = [
     f"stains wall.png {SOURCE} --out {{out}}/s0.png --seed 0",
