@@ -110,39 +110,47 @@ def test_rerun_skips_what_is_unchanged_and_redoes_what_changed(tmp_path, capsys)
     _scene(tmp_path)
     (tmp_path / "out").mkdir()
     jobs = tmp_path / "jobs.txt"
-    jobs.write_text("\n".join(JOBS[i] for i in GOOD) + "\n")
+    jobs.write_text(f"{JOBS[1]}\n{JOBS[2]}\n")  # wall.png -> s0, brick.png -> s1 and d1
     journal = batch.journal_path(jobs)
-    first = batch.run(jobs.read_text().splitlines(), workers=1, cwd=tmp_path, journal=journal)
-    assert [o.status for o in first] == ["done"] * 3
 
     def statuses(**kwargs):
         return [o.status for o in batch.run(jobs.read_text().splitlines(), workers=1,
                                              cwd=tmp_path, journal=journal, **kwargs)]
 
-    assert statuses() == ["skipped"] * 3
+    assert statuses() == ["done", "done"]
+    assert statuses() == ["skipped", "skipped"]
     os.utime(tmp_path / "brick.png")  # touched, same contents: still skipped
-    assert statuses() == ["skipped"] * 3
+    assert statuses() == ["skipped", "skipped"]
     before = (tmp_path / "out/s1.png").read_bytes()
     rng = np.random.default_rng(8)
     save(tmp_path / "brick.png", rng.uniform(0.2, 0.9, (36, 48, 3)).astype(np.float32))
-    (tmp_path / "out/w.png").unlink()
-    assert statuses() == ["skipped", "done", "done"]  # brick.png changed, w.png gone
+    (tmp_path / "out/d1.png").unlink()
+    save(tmp_path / "wall.png", np.full((40, 64, 3), 0.5, np.float32))
+    assert statuses() == ["done", "done"]  # wall.png and brick.png changed, d1.png gone
     assert (tmp_path / "out/s1.png").read_bytes() != before
-    lines = jobs.read_text().splitlines()
-    lines[0] = lines[0].replace("--seed 0", "--seed 3")  # a new command line
-    jobs.write_text("\n".join(lines) + "\n")
-    assert statuses() == ["done", "skipped", "skipped"]
-    assert statuses(force=True) == ["done"] * 3
+    jobs.write_text(jobs.read_text().replace("--seed 0", "--seed 3"))  # a new command line
+    assert statuses() == ["done", "skipped"]
+    (tmp_path / "out/d1.png").unlink()
+    assert statuses() == ["skipped", "done"]  # an output gone
+    assert statuses(force=True) == ["done", "done"]
     # The CLI says how many it skipped; a torn last journal line (a kill) is ignored.
     with journal.open("a") as f:
         f.write('{"key": "torn')
     cwd = os.getcwd()
     try:
         os.chdir(tmp_path)
-        assert main(["batch", "jobs.txt", "--workers", "1"]) == 0
+        assert main(["batch", "jobs.txt"]) == 0
     finally:
         os.chdir(cwd)
-    assert "3 jobs: 0 done, 3 skipped" in capsys.readouterr().out
+    assert "2 jobs: 0 done, 2 skipped" in capsys.readouterr().out
+
+
+def test_workers_load_only_the_jobs_methods():
+    assert batch.memory.method_modules({"patina.commands.stains"}) == ["patina.stains"]
+    assert "patina.propagation.propagator" in batch.memory.method_modules(
+        {"patina.commands.stains", "patina.commands.propagate"})
+    assert len(batch.memory.method_modules({"patina.commands.unknown"})) == 4
+    assert batch.memory.method_modules() == batch.memory.method_modules({"x"})
 
 
 def test_cli_exit_status_and_report(tmp_path, capsys):

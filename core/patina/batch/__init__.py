@@ -38,7 +38,13 @@ from ..progress import Progress, check_progress, report
 from .cluster import run_dask
 from .jobs import Job, Outcome, _check, batch_commands, journal_path, parse_jobs
 from .journal import Journal
-from .memory import WORKER_BYTES, _bytes_per_pixel, _image_pixels, default_workers
+from .memory import (
+    WORKER_BYTES,
+    _bytes_per_pixel,
+    _image_pixels,
+    default_workers,
+    method_modules,
+)
 from .pool import run_local
 from .sweep import sweep
 from .worker import run_job, warm
@@ -123,6 +129,7 @@ def run(jobs: Iterable[str | Job], *, workers: int | None = None, scheduler: str
     book = Journal(journal) if journal is not None else None
     todo: list[Job] = []
     sizes: list[float] = []
+    commands_run: set[str] = set()
     for index, entry in enumerate(entries):
         if isinstance(entry, Outcome):
             outcomes[index] = entry
@@ -134,6 +141,7 @@ def run(jobs: Iterable[str | Job], *, workers: int | None = None, scheduler: str
             outcomes[index] = Outcome(entry, "skipped")
         else:
             todo.append(entry)
+            commands_run.add(args.func.__module__)
             if scheduler is None and workers is None:
                 sizes.append(_image_pixels(args, entry.cwd) * _bytes_per_pixel(args))
     # Where each job's outcome goes (equal jobs are interchangeable): outcomes come back
@@ -167,9 +175,10 @@ def run(jobs: Iterable[str | Job], *, workers: int | None = None, scheduler: str
         tell()
         if todo:
             if scheduler is not None:
-                run_dask(todo, scheduler, finish)
+                run_dask(todo, scheduler, finish, method_modules(commands_run))
             else:
-                run_local(todo, workers or default_workers(sizes), finish)
+                run_local(todo, workers or default_workers(sizes), finish,
+                          method_modules(commands_run))
     except KeyboardInterrupt:
         raise Interrupted(_in_order(entries, outcomes)) from None
     finally:

@@ -9,7 +9,7 @@ from .worker import run_job, warm
 __all__ = ["run_dask"]
 
 
-def run_dask(jobs: list[Job], scheduler: str, finish) -> None:
+def run_dask(jobs: list[Job], scheduler: str, finish, methods: list[str]) -> None:
     """Run ``jobs`` on the Dask cluster at ``scheduler``; its workers share our file system."""
     try:
         from distributed import Client, as_completed
@@ -22,7 +22,7 @@ def run_dask(jobs: list[Job], scheduler: str, finish) -> None:
         raise InputError("scheduler", "the address of a running Dask scheduler", scheduler,
                          str(err)) from None
     with client:
-        client.run(warm, 1)  # once per worker process, before any job
+        client.run(warm, 1, methods)  # once per worker process, before any job
         futures = {client.submit(run_job, job, pure=False): job for job in jobs}
         try:
             for future in as_completed(futures):

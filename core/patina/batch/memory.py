@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
-__all__ = ["WORKER_BYTES", "default_workers"]
+__all__ = ["WORKER_BYTES", "default_workers", "method_modules"]
 
 #: Memory reserved for a warm worker besides its job: its resident memory with torch, numba,
 #: OpenCV and every method imported measured 340 MB (Linux x86-64, torch 2.13 CPU).
@@ -19,6 +19,16 @@ _WORKING_SETS = {
     "patina.commands.reflection": "patina.reflection",
     "patina.commands.propagate": "patina.propagation.propagator",
 }
+
+
+def method_modules(commands: Iterable[str] | None = None) -> list[str]:
+    """The methods' modules that jobs of these command modules run (default, or one not
+    known: every method's)."""
+    known = list(_WORKING_SETS.values())
+    if commands is None:
+        return known
+    chosen = {_WORKING_SETS.get(c) for c in commands}
+    return known if None in chosen else sorted(chosen)
 
 
 def _image_pixels(args: argparse.Namespace, cwd: str) -> int:

@@ -21,10 +21,10 @@ __all__ = ["run_local"]
 _STOP_GRACE_S = 10.0
 
 
-def _serve(conn, threads: int) -> None:
+def _serve(conn, threads: int, methods: list[str]) -> None:
     """A worker process: warm up once, then run the jobs the parent sends until None."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent says when a job stops
-    warm(threads)
+    warm(threads, methods)
     conn.send(("ready", os.getpid()))
     while True:
         try:
@@ -53,11 +53,11 @@ def _thread_environment(threads: int) -> Iterator[None]:
 
 
 class _Worker:
-    def __init__(self, context, threads: int):
+    def __init__(self, context, threads: int, methods: list[str]):
         self.conn, child = context.Pipe()
         with _thread_environment(threads):
-            self.process = context.Process(target=_serve, args=(child, threads), daemon=True,
-                                           name="patina-batch-worker")
+            self.process = context.Process(target=_serve, args=(child, threads, methods),
+                                           daemon=True, name="patina-batch-worker")
             self.process.start()
         child.close()
         self.ready = False
@@ -90,8 +90,11 @@ def _died(worker: _Worker) -> str:
     return f"the worker process running it exited with {how}{hint}"
 
 
-def run_local(jobs: list[Job], workers: int, finish) -> None:
-    """Run ``jobs`` on ``workers`` warm processes, calling ``finish(outcome)`` for each."""
+def run_local(jobs: list[Job], workers: int, finish, methods: list[str]) -> None:
+    """Run ``jobs`` on ``workers`` warm processes, calling ``finish(outcome)`` for each.
+
+    Each worker loads the ``methods``' modules once, before its first job.
+    """
     import multiprocessing
     from multiprocessing.connection import wait
 
@@ -99,7 +102,7 @@ def run_local(jobs: list[Job], workers: int, finish) -> None:
     context = multiprocessing.get_context("spawn")
     threads = max(1, _cores() // workers)
     pending = deque(jobs)
-    pool = [_Worker(context, threads) for _ in range(min(workers, len(jobs)))]
+    pool = [_Worker(context, threads, methods) for _ in range(min(workers, len(jobs)))]
     try:
         while pending or any(w.job is not None for w in pool):
             for worker in pool:
@@ -127,7 +130,7 @@ def run_local(jobs: list[Job], workers: int, finish) -> None:
                     pool.remove(worker)
                     worker.close(0)
                     if pending:  # a replacement, so that the other jobs still run
-                        pool.append(_Worker(context, threads))
+                        pool.append(_Worker(context, threads, methods))
     except BaseException:
         _stop(pool, finish)
         raise

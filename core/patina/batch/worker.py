@@ -22,26 +22,43 @@ _HASH_CHUNK = 1 << 20
 _FRESH: dict = {}
 
 
-def warm(threads: int | None = None) -> None:
-    """Load what jobs need once per worker process: torch, numba, OpenCV, every method.
+def warm(threads: int | None = None, methods: Iterable[str] | None = None) -> None:
+    """Load once per worker process what the jobs need, before the first job.
 
-    ``threads`` caps each library's threads (the pool gives each worker its share of
-    the cores). The random states are saved here and restored before each job.
+    The parser with every command (numba and OpenCV come with them) and the jobs'
+    methods with their libraries (torch for edit propagation).
+
+    Parameters
+    ----------
+    threads : int, optional
+        Cap on each library's threads (the pool gives each worker its share of the cores).
+    methods : iterable of str, optional
+        The methods' modules to import (default: every method's).
+
+    The random states are saved here and restored before each job.
     """
+    import importlib
+    import sys
+
     import cv2
     import numpy as np
-    import torch
 
-    from .. import cli, propagation, reflection, stains, weathering  # noqa: F401
+    from .. import cli
+    from .memory import method_modules
 
-    if threads:
-        torch.set_num_threads(threads)
-        cv2.setNumThreads(threads)
+    for name in method_modules() if methods is None else methods:
+        importlib.import_module(name)
     cli.build_parser()
+    if threads:
+        cv2.setNumThreads(threads)
     # NumPy's legacy global generator on purpose: the state a job could leave behind.
-    _FRESH.update(torch=torch.random.get_rng_state(), numpy=np.random.get_state(),  # noqa: NPY002
-                  python=random.getstate(), errors=np.geterr(),
-                  threads=torch.get_num_threads())
+    _FRESH.update(numpy=np.random.get_state(), python=random.getstate(),  # noqa: NPY002
+                  errors=np.geterr())
+    if "torch" in sys.modules:
+        torch = sys.modules["torch"]
+        if threads:
+            torch.set_num_threads(threads)
+        _FRESH.update(torch=torch.random.get_rng_state(), threads=torch.get_num_threads())
 
 
 def _fresh_state() -> None:
@@ -53,10 +70,12 @@ def _fresh_state() -> None:
     if not _FRESH:
         warm()
     import numpy as np
-    import torch
 
-    torch.random.set_rng_state(_FRESH["torch"])
-    torch.set_num_threads(_FRESH["threads"])
+    if "torch" in _FRESH:
+        import torch
+
+        torch.random.set_rng_state(_FRESH["torch"])
+        torch.set_num_threads(_FRESH["threads"])
     np.random.set_state(_FRESH["numpy"])  # noqa: NPY002
     np.seterr(**_FRESH["errors"])
     random.setstate(_FRESH["python"])
