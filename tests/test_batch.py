@@ -145,6 +145,22 @@ def test_rerun_skips_what_is_unchanged_and_redoes_what_changed(tmp_path, capsys)
     assert "2 jobs: 0 done, 2 skipped" in capsys.readouterr().out
 
 
+def test_inputs_are_the_files_and_folders_named_outputs_excepted(tmp_path):
+    for name in ("img.png", "obj.png", "matte/alpha.png", "matte/matte.json", "md/alpha.png",
+                 "md/old.txt", "out/c.png"):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_bytes(name.encode())
+    composite = batch.Job(("reflection-composite", "img.png", "--matte", "matte",
+                           "--object=obj.png", "--at", "3,4", "--out", "out/c.png"), 1,
+                          str(tmp_path))
+    assert worker._named_inputs(composite, [str(tmp_path / "out/c.png")]) == [
+        str(tmp_path / n) for n in ("img.png", "matte/alpha.png", "matte/matte.json",
+                                    "obj.png")]
+    matte = batch.Job(("reflection-matte", "img.png", "--out-dir", "md"), 1, str(tmp_path))
+    assert worker._named_inputs(matte, [str(tmp_path / "md/alpha.png")]) == [
+        str(tmp_path / "img.png")]  # md/ is the job's output folder
+
+
 def test_workers_load_only_the_jobs_methods():
     assert batch.memory.method_modules({"patina.commands.stains"}) == ["patina.stains"]
     assert "patina.propagation.propagator" in batch.memory.method_modules(

@@ -80,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
         print(outcome.report_line(), file=sys.stderr)
     counts = {s: sum(o.status == s for o in outcomes) for s in ("done", "skipped", "failed",
                                                                 "not run")}
-    summary = (f"{len(outcomes)} jobs: {counts['done']} done, {counts['skipped']} skipped "
-               f"(unchanged since the journal's run), {counts['failed']} failed"
+    summary = (f"{len(outcomes)} jobs: {counts['done']} done, {counts['skipped']} skipped, "
+               f"{counts['failed']} failed"
                + (f", {counts['not run']} not run (interrupted)" if interrupted else "")
                + f", {time.perf_counter() - start:.1f} s")
     if interrupted:
