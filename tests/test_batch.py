@@ -193,6 +193,18 @@ def test_cli_exit_status_and_report(tmp_path, capsys):
     assert (tmp_path / "out/a.png").is_file() and (tmp_path / "out/c.png").is_file()
 
 
+@pytest.mark.parametrize("value", ["0", "-1", "1.5", "1e999", "nan", "", "0x2", "10**9"])
+def test_odd_worker_counts_are_one_line_and_exit_2(tmp_path, capsys, value):
+    (tmp_path / "jobs.txt").write_text(f"stains wall.png {SOURCE} --out o.png\n")
+    with pytest.raises(SystemExit) as exit_:
+        main(["batch", str(tmp_path / "jobs.txt"), f"--workers={value}"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("patina batch: error: argument --workers: "
+                                                   "expected a whole number >= 1"), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["jobs.txt"]
+
+
 def test_run_validates_its_arguments():
     with pytest.raises(InputError, match="workers: expected a whole number"):
         batch.run([], workers=0)

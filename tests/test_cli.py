@@ -20,7 +20,7 @@ from patina.image import load, to_rgb
 from patina.inputs import read_scribbles
 
 # Subcommands that are not methods; every other one must show in the demo.
-_TOOLS = {"demo", "doctor", "install-plugin"}
+_TOOLS = {"batch", "demo", "doctor", "install-plugin"}
 
 
 def _subcommands() -> dict[str, str]:

@@ -61,7 +61,8 @@ def _numeric_options(parser: argparse.ArgumentParser) -> dict[str, bool]:
 
 
 def test_every_subcommand_with_numeric_options_is_fuzzed():
-    numeric = {name for name, p in _subparsers().items() if _numeric_options(p)}
+    # batch's one number, --workers, runs other commands: test_batch checks its odd values.
+    numeric = {name for name, p in _subparsers().items() if _numeric_options(p)} - {"batch"}
     assert numeric == set(BASE), f"add a fast invocation to BASE for {numeric - set(BASE)}"
 
 
