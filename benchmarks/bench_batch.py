@@ -16,6 +16,7 @@ peak memory per image. The wall: the bundled cement-block photo, resized.
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import resource
 import shlex
@@ -89,7 +90,7 @@ def main(argv: list[str]) -> None:
         from distributed import LocalCluster
 
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster:
+                          dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
             td, _ = _timed(_lines("dask", args.jobs), cwd, scheduler=cluster.scheduler_address)
         same = (_same_bytes(cwd, "alone", "one", 3) and _same_bytes(cwd, "one", "two", args.jobs)
                 and _same_bytes(cwd, "one", "dask", args.jobs))

@@ -324,3 +324,62 @@ def test_sweep_command_writes_a_job_file_that_runs(tmp_path, capsys):
         os.chdir(cwd)
     assert (tmp_path / "sweep/wall_s1.png").read_bytes() == (tmp_path / "alone.png").read_bytes()
     assert (tmp_path / "sweep/wall_s0.png").read_bytes() != (tmp_path / "alone.png").read_bytes()
+
+
+def _busy(pid: int) -> bool:
+    """Whether the process is using the CPU (a worker running a job, not waiting for one)."""
+    def cpu() -> int:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # utime + stime, in clock ticks
+
+    start = cpu()
+    time.sleep(0.3)
+    return cpu() > start
+
+
+def test_a_worker_that_dies_fails_its_job_alone(tmp_path):
+    import multiprocessing
+    import threading
+
+    _scene(tmp_path)
+    rng = np.random.default_rng(4)
+    save(tmp_path / "big.png", rng.uniform(0.3, 0.8, (600, 800, 3)).astype(np.float32))
+    lines = [f"stains wall.png {SOURCE} --out 0.png",  # quick, then a long one, then quick
+             "stains big.png --source '10,10 790,10' --water-amount 60 --out 1.png",
+             f"stains wall.png {SOURCE} --out 2.png"]
+    result = {}
+    thread = threading.Thread(target=lambda: result.update(
+        outcomes=batch.run(lines, workers=1, cwd=tmp_path)))
+    before = {p.pid for p in multiprocessing.active_children()}
+    thread.start()
+    deadline = time.monotonic() + 240
+    while not (tmp_path / "0.png").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    pid = next(p.pid for p in multiprocessing.active_children() if p.pid not in before)
+    while not _busy(pid) and time.monotonic() < deadline:  # on job 2 (job 1 is written)
+        pass
+    os.kill(pid, signal.SIGKILL)  # as the kernel's OOM killer would
+    thread.join(240)
+    outcomes = result["outcomes"]
+    assert [o.status for o in outcomes] == ["done", "failed", "done"]
+    assert outcomes[1].report_line() == ("line 2: the worker process running it exited with "
+                                         "signal 9 (out of memory?)")
+    assert sorted(p.name for p in tmp_path.glob("?.png")) == ["0.png", "2.png"]
+
+
+def test_a_progress_callback_can_cancel_the_batch(tmp_path):
+    from patina import Cancelled
+
+    _scene(tmp_path)
+    lines = [f"stains wall.png {SOURCE} --out {k}.png --seed {k}" for k in range(4)]
+    seen = []
+
+    def progress(fraction, message):
+        seen.append(message)
+        if fraction > 0:
+            raise Cancelled
+
+    with pytest.raises(Cancelled):
+        batch.run(lines, workers=1, cwd=tmp_path, progress=progress)
+    assert seen[:2] == ["0/4 jobs", "1/4 jobs"]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name[0].isdigit()) == ["0.png"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 
 from distributed import LocalCluster
@@ -27,8 +28,8 @@ def test_local_cluster_of_two_processes_writes_the_local_pools_bytes(tmp_path, c
             "\n".join(line.format(out=name) for line in LINES) + "\n")
     local = batch.run((tmp_path / "local.txt").read_text().splitlines(), workers=2,
                       cwd=tmp_path)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, timeout=120) as cluster:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, timeout=120,
+                      dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
         assert len(cluster.workers) == 2
         cwd = os.getcwd()
         try:

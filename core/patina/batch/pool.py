@@ -10,6 +10,7 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import replace
 
+from ..errors import Cancelled
 from .jobs import Job, Outcome
 from .memory import _cores
 from .worker import run_job, warm
@@ -110,27 +111,29 @@ def run_local(jobs: list[Job], workers: int, finish, methods: list[str]) -> None
                     worker.send(pending.popleft())
             ready = wait([w.conn for w in pool] + [w.process.sentinel for w in pool])
             for worker in list(pool):
+                message = None
                 if worker.conn in ready:
-                    try:
-                        kind, value = worker.conn.recv()
-                    except (EOFError, OSError):
-                        continue  # it died: its sentinel says so
+                    with contextlib.suppress(EOFError, OSError):  # EOF: it died
+                        message = worker.conn.recv()
+                if message is not None:
+                    kind, value = message
                     if kind == "ready":
                         worker.ready = True
                     else:
                         wall = time.perf_counter() - worker.sent
                         worker.job = None
                         finish(replace(value, wall=wall))
-                elif worker.process.sentinel in ready and not worker.process.is_alive():
+                elif worker.conn in ready or worker.process.sentinel in ready:
+                    worker.process.join()
                     job, worker.job = worker.job, None
-                    if job is not None:
-                        finish(Outcome(job, "failed", _died(worker)))
-                    elif not worker.ready:
+                    if job is None and not worker.ready:
                         raise RuntimeError(f"a batch worker failed to start ({_died(worker)})")
                     pool.remove(worker)
                     worker.close(0)
                     if pending:  # a replacement, so that the other jobs still run
                         pool.append(_Worker(context, threads, methods))
+                    if job is not None:
+                        finish(Outcome(job, "failed", _died(worker)))
     except BaseException:
         _stop(pool, finish)
         raise
@@ -153,6 +156,10 @@ def _stop(pool: list[_Worker], finish) -> None:
             with contextlib.suppress(EOFError, OSError):
                 kind, value = conn.recv()
                 if kind == "done":  # interrupted (nothing written) or, just then, done
-                    finish(value if value.status == "done" else Outcome(value.job, "not run"))
+                    # Recorded even when the stop came from a progress callback's Cancelled,
+                    # which its report raises again.
+                    with contextlib.suppress(Cancelled):
+                        finish(value if value.status == "done" else Outcome(value.job,
+                                                                            "not run"))
             worker.job = None
         busy = [w for w in busy if w.job is not None and w.process.is_alive()]
