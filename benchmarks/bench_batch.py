@@ -7,6 +7,10 @@ of one thread (target: within 15 % of the 2-worker pool; the cluster is started
 before the clock, as a cluster is already running when a batch is sent to it).
 Per-job overhead (target <= 0.2 s): the time from sending a job to a worker to its
 outcome, less the job's own work in the worker (the command, reading to writing).
+Beside each pool's wall time, its workers' CPU time (user + system) and the cores
+they got (CPU / wall): on a machine other sessions share, the kernel's autogroups
+give each session an equal share of the cores however many processes it runs, so
+2 workers can only beat 1 by what that share allows.
 The last table estimates 100,000 images on N machines from the measured time and
 peak memory per image. The wall: the bundled cement-block photo, resized.
 
@@ -54,6 +58,22 @@ def _timed(lines: list[str], cwd: Path, **kwargs) -> tuple[float, list[batch.Out
     return elapsed, outcomes
 
 
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of this process's finished children (the pool's workers)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _autogroups() -> str:
+    """Whether the kernel shares the cores per session (Linux's autogroups), for the note."""
+    try:
+        on = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        return ""
+    return "; the kernel's autogroups (a share of the cores per session) " + ("on" if on else
+                                                                              "off")
+
+
 def _same_bytes(cwd: Path, a: str, b: str, jobs: int) -> bool:
     return all((cwd / a / f"{k:02d}.png").read_bytes() == (cwd / b / f"{k:02d}.png").read_bytes()
                for k in range(jobs))
@@ -84,9 +104,18 @@ def main(argv: list[str]) -> None:
             os.chdir(home)
         t_alone = statistics.median(alone[1:])
         # The pool of one first: RUSAGE_CHILDREN's peak is then its worker's.
+        # A worker's start (spawn, imports, warm-up) in CPU time: a pool of one whose one
+        # job fails at once in the worker (its image missing).
+        cpu = _children_cpu()
+        batch.run([f"stains missing.png --source {shlex.quote(SOURCE)} --out x.png"], cwd=cwd,
+                  workers=1)
+        start_cpu = _children_cpu() - cpu
+        cpu = _children_cpu()
         t1, one = _timed(_lines("one", args.jobs), cwd, workers=1)
         peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+        cpu1, cpu = _children_cpu() - cpu, _children_cpu()
         t2, _ = _timed(_lines("two", args.jobs), cwd, workers=2)
+        cpu2 = _children_cpu() - cpu
         from distributed import LocalCluster
 
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -99,15 +128,16 @@ def main(argv: list[str]) -> None:
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     note = (f"{args.jobs} jobs `patina stains` at {SIZE[0]} x {SIZE[1]} (seeds 0..{args.jobs - 1}"
             f"); load average before the run {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; after: "
-            f"{uptime}. Outputs identical in all four ways: {same}.")
+            f"{uptime}{_autogroups()}. Outputs identical in all four ways: {same}.")
     rows = [
-        ("alone, in-process (warm)", t_alone * args.jobs, t_alone, 1.0),
-        ("pool, 1 worker", t1, t1 / args.jobs, 1.0),
-        ("pool, 2 workers", t2, t2 / args.jobs, t1 / t2),
-        ("LocalCluster, 2 workers x 1 thread", td, td / args.jobs, t1 / td),
+        ("alone, in-process (warm)", t_alone * args.jobs, t_alone, 1.0, "", ""),
+        ("pool, 1 worker", t1, t1 / args.jobs, 1.0, cpu1 / args.jobs, cpu1 / t1),
+        ("pool, 2 workers", t2, t2 / args.jobs, t1 / t2, cpu2 / args.jobs, cpu2 / t2),
+        ("LocalCluster, 2 workers x 1 thread", td, td / args.jobs, t1 / td, "", ""),
     ]
     print_table(f"batch: {args.jobs} stains jobs (alone's total: its median job x the jobs)",
-                ("how", "wall s", "s per job", "speed-up over 1 worker"), rows, note=note)
+                ("how", "wall s", "s per job", "speed-up over 1 worker", "workers' CPU s per job",
+                 "cores got (CPU / wall)"), rows, note=note)
     print(f"2 workers / 1 worker: {t1 / t2:.2f}x (target >= 1.7x on 2 cores); LocalCluster / "
           f"pool of 2: {td / t2:.2f} (target within 15 %: <= 1.15)")
     print_table("batch: per-job overhead on the pool of 1 (job 1, the kernels' first load, left "
@@ -118,23 +148,29 @@ def main(argv: list[str]) -> None:
                   statistics.median(overhead)),
                  ("overhead per job, max", max(overhead)),
                  ("pool start and first job's extra ((wall - sum of jobs' walls))",
-                  t1 - sum(o.wall for o in one))],
+                  t1 - sum(o.wall for o in one)),
+                 ("a worker's start, CPU s (spawn, imports, warm-up)", start_cpu)],
                 note="target: overhead per job <= 0.2 s")
-    _estimate(work, peak, t1 / t2)
+    _estimate((cpu2 - 2 * start_cpu) / args.jobs, peak)
 
 
-def _estimate(seconds: float, peak: int, scaling: float) -> None:
-    """100,000 images on N machines of 16 cores and 64 GiB, from the measured figures."""
+def _estimate(seconds: float, peak: int) -> None:
+    """100,000 images on N machines of 16 cores and 64 GiB, from the measured figures.
+
+    ``seconds``: the CPU time per job of two workers side by side (caches and memory
+    bandwidth shared; their starts taken off), which a shared machine's load leaves as it
+    is where it stretches the wall time; a machine with a worker per free core does a job
+    per core in that time.
+    """
     cores, memory = 16, 64 * 2**30
     per_machine = min(cores, int(memory // peak))
-    efficiency = min(1.0, scaling / 2)
     rows = []
     for machines in (1, 10, 100):
-        hours = 100_000 * seconds / (machines * per_machine * efficiency) / 3600
+        hours = 100_000 * seconds / (machines * per_machine) / 3600
         rows.append((machines, per_machine * machines, hours, hours * machines))
     print_table("batch: estimate for 100,000 stains images at 1024 x 768",
                 ("machines", "workers", "hours", "machine-hours"), rows,
-                note=f"from {seconds:.2f} s per image (one worker, one core), peak worker "
+                note=f"from {seconds:.2f} CPU s per image (2 workers side by side, their starts "
+                f"taken off), peak worker "
                 f"memory {peak / 2**20:.0f} MiB, 16-core 64 GiB machines "
-                f"({per_machine} workers each), scaling efficiency {efficiency:.2f} (2 workers' "
-                "measured speed-up / 2)")
+                f"({per_machine} workers each)")
