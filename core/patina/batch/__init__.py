@@ -25,6 +25,14 @@ file touched but not changed still counts as unchanged).
 
 Jobs run in any order and at the same time: a job must not read another
 job's output (run chained steps as two job files, one after the other).
+
+- :mod:`.jobs`: :class:`Job` and :class:`Outcome`, job-file lines read and checked
+  against ``patina``'s parser.
+- :mod:`.worker`: one job in a worker process (:func:`warm`, :func:`run_job`).
+- :mod:`.pool`: the local pool of warm spawned workers; :mod:`.cluster`: a Dask cluster.
+- :mod:`.journal`: what finished jobs wrote and read, for resuming.
+- :mod:`.memory`: how many local workers fit (:func:`default_workers`).
+- :mod:`.sweep`: job files varying seeds and parameters over a folder (:func:`sweep`).
 """
 
 from __future__ import annotations
