@@ -179,10 +179,11 @@ def test_messages_name_the_cli_option(inputs, tmp_path):
                       "--water-amount", "nan", "--out", str(tmp_path / "o.png")])
     assert (code, err) == (2, "patina stains: error: --water-amount: expected a number, got "
                               "nan\n")
-    code, err = _run(["stains", str(inputs / "wall.png"), "--source", "1,2 99,2",
+    # A source line is clipped at the image's area: one wholly outside it is refused.
+    code, err = _run(["stains", str(inputs / "wall.png"), "--source", "30,2 99,2",
                       "--out", str(tmp_path / "o.png")])
     assert code == 2 and err.startswith("patina stains: error: --source: expected a line "
-                                        "inside the 16 x 16 image"), err
+                                        "crossing the 16 x 16 image"), err
     code, err = _run(["tone", str(inputs / "photo.png"), "--scribbles", str(inputs /
                       "wall.png"), "--exposure", "1", "--out", str(tmp_path / "o.png")])
     assert code == 2 and err.startswith("patina tone: error: --scribbles: expected an RGBA"), err
@@ -204,14 +205,12 @@ def test_warnings_before_an_error_are_not_printed(inputs, tmp_path, monkeypatch)
     import warnings
 
     from patina import InputError
-    from patina.commands import stains
-
     def noisy_load(path, name):
         np.float32(1e38) * np.float32(10)  # NumPy's overflow RuntimeWarning
         warnings.warn("something odd", UserWarning, stacklevel=1)
         raise InputError(name, "a photo", str(path))
 
-    monkeypatch.setattr(stains, "load_as", noisy_load)
+    monkeypatch.setattr(image, "load_as", noisy_load)  # the command loads through it
     code, err = _run(["stains", str(inputs / "wall.png"), "--source", "1,2 9,2", "--out",
                       str(tmp_path / "o.png")])
     assert code == 2 and err.count("\n") == 1 and "Warning" not in err, err

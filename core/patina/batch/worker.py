@@ -25,8 +25,8 @@ _FRESH: dict = {}
 def warm(threads: int | None = None, methods: Iterable[str] | None = None) -> None:
     """Load once per worker process what the jobs need, before the first job.
 
-    The parser with every command (numba and OpenCV come with them) and the jobs'
-    methods with their libraries (torch for edit propagation).
+    The jobs' methods with their libraries (numba and OpenCV; torch for edit
+    propagation), and the parser (built from the specs, it imports no method).
 
     Parameters
     ----------
