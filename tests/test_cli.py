@@ -20,7 +20,7 @@ from patina.image import load, to_rgb
 from patina.inputs import read_scribbles
 
 # Subcommands that are not methods; every other one must show in the demo.
-_TOOLS = {"demo", "doctor", "install-plugin"}
+_TOOLS = {"batch", "demo", "doctor", "install-plugin"}
 
 
 def _subcommands() -> dict[str, str]:
@@ -145,6 +145,16 @@ def test_input_error_message_names_argument_expected_and_given():
     err = patina.InputError("mask", "an H x W mask", np.zeros((2, 3, 4)))
     assert str(err) == "mask: expected an H x W mask, got an array of shape (2, 3, 4) and dtype " \
                        "float64"
+
+
+def test_every_command_module_is_in_the_registry():
+    """A module of patina.commands not in commands.MODULES would add no command."""
+    import pkgutil
+
+    from patina import commands
+
+    found = {m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")}
+    assert sorted(found) == sorted(commands.MODULES)
 
 
 def test_the_parser_is_built_without_importing_the_methods():

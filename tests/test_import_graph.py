@@ -17,8 +17,8 @@ PACKAGE = Path(patina.__file__).parent
 CORE = ("patina.inputs", "patina.image", "patina.validate", "patina.errors", "patina.progress",
         "patina.specs", "patina.naming", "patina.stains", "patina.weathering",
         "patina.reflection", "patina.propagation")
-#: What sits above the core.
-ABOVE = ("patina.hosts", "patina.commands", "patina.hosts.server", "patina.cli")
+#: What sits above the core (``patina.batch`` runs the command line's jobs).
+ABOVE = ("patina.hosts", "patina.commands", "patina.cli", "patina.batch")
 
 
 def _module(path: Path) -> str:

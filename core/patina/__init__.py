@@ -14,7 +14,8 @@ Modules: the methods :mod:`.stains`, :mod:`.weathering`, :mod:`.reflection` and
 :mod:`.errors`, :mod:`.progress`, :mod:`.naming` (how host items are named),
 :mod:`.specs` (every method's parameters, written once) and :mod:`.samples`
 (the bundled photos); above them, :mod:`.cli` with :mod:`.commands` (the
-``patina`` command, also ``python -m patina``: :mod:`.__main__`), :mod:`.hosts`
+``patina`` command, also ``python -m patina``: :mod:`.__main__`), :mod:`.batch`
+(many ``patina`` commands on warm workers or a Dask cluster) and :mod:`.hosts`
 (the layer the GIMP and Krita plug-ins use, with :mod:`.hosts.server`, the
 process a plug-in runs the core in).
 

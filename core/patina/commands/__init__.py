@@ -12,6 +12,8 @@ that building the parser for ``patina --version`` or ``--help`` stays fast.
 - :mod:`.stains`: ``stains`` (chapter 3).
 - :mod:`.weathering`: ``weather``, ``deweather``, ``weather-transfer`` (chapter 4).
 - :mod:`.demo`: ``demo``, every method's demo on the bundled samples.
+- :mod:`.batch`: ``batch``, a job file of these commands on warm local workers or a
+  Dask cluster (:mod:`patina.batch`).
 - :mod:`.install_plugin`: ``install-plugin`` (:mod:`._plugins`, :mod:`._host_gimp`,
   :mod:`._host_krita`: the hosts it installs into).
 - :mod:`.doctor`: ``doctor``, what this installation can run.
@@ -27,6 +29,7 @@ MODULES = [
     "stains",
     "weathering",
     "demo",
+    "batch",
     "install_plugin",
     "doctor",
 ]
