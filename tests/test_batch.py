@@ -345,7 +345,7 @@ def test_a_worker_that_dies_fails_its_job_alone(tmp_path):
     rng = np.random.default_rng(4)
     save(tmp_path / "big.png", rng.uniform(0.3, 0.8, (600, 800, 3)).astype(np.float32))
     lines = [f"stains wall.png {SOURCE} --out 0.png",  # quick, then a long one, then quick
-             "stains big.png --source '10,10 790,10' --water-amount 60 --out 1.png",
+             "stains big.png --source '10,10 790,10' --water-amount 6000 --out 1.png",
              f"stains wall.png {SOURCE} --out 2.png"]
     result = {}
     thread = threading.Thread(target=lambda: result.update(
