@@ -1,0 +1,66 @@
+"""A learned image encoder's prompted masks as a data term of the fusion (not in the thesis).
+
+The thesis's last chapter names data-driven features as DeepProp's way forward. Here
+MobileSAM (:mod:`.mobile_sam`) is prompted from the user's strokes as a retoucher would
+prompt it: each label's strokes give 10 points by farthest-point sampling
+(:func:`.mobile_sam.stroke_points`), positive for the label and negative for the others,
+and a second prediction refines the first one's logits. With K labels, each label but
+the background (the one the network gives most of the image's border,
+as GrabCut's start chooses it) is prompted against the rest; the background's
+logit is 0, and the maps are the soft-max of the logits (for two labels, the foreground's
+sigmoid). These maps are pooled with the network's (a product of powers, so that in the
+fusion's -ln p data term they add with their own weight, ``encoder_weight``), and the
+pooled maps take the network's place in :mod:`.colour_model`'s fusion: GrabCut's start,
+the colour models' cuts and their network term.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from . import mobile_sam
+from .colour_model import _background
+
+__all__ = ["ENCODERS", "background_label", "encoder_maps", "pool", "resolve_encoder"]
+
+background_label = _background
+
+ENCODERS = ("auto", "mobile_sam", "none")
+
+
+def resolve_encoder(encoder: str | None) -> str | None:
+    """``"mobile_sam"`` or None: ``"auto"`` is MobileSAM when its weights are installed."""
+    if encoder is None or encoder == "none":
+        return None
+    if encoder == "auto":
+        return "mobile_sam" if mobile_sam.available() else None
+    if encoder == "mobile_sam":
+        if not mobile_sam.available():
+            raise InputError("encoder", f'"auto" or "none" (MobileSAM\'s weights, '
+                             f'{mobile_sam.WEIGHTS_PACKAGE}, are not installed)', encoder)
+        return encoder
+    raise InputError("encoder", " or ".join(f'"{e}"' for e in ENCODERS) + " or None", encoder)
+
+
+def encoder_maps(embedding: mobile_sam.Embedding, strokes: np.ndarray, k: int,
+                 background: int) -> np.ndarray:
+    """(H, W, K) float32 label probabilities from MobileSAM prompted by the strokes."""
+    logits = np.zeros((*embedding.shape, k), np.float32)
+    for label in range(k):
+        if label != background:
+            logits[:, :, label] = mobile_sam.prompted_logits(embedding, strokes, label)
+    logits -= logits.max(axis=2, keepdims=True)
+    maps = np.exp(logits)
+    return maps / maps.sum(axis=2, keepdims=True)
+
+
+def pool(network: np.ndarray, encoder: np.ndarray, weight: float) -> np.ndarray:
+    """network * encoder ** weight, normalised per pixel (float32): in -ln p the encoder's
+    term adds to the network's with ``weight`` (maps clipped at 1e-4, the fusion's floor)."""
+    floor = np.float32(1e-4)
+    log = np.log(np.maximum(network, floor)) + np.float32(weight) * np.log(
+        np.maximum(encoder, floor))
+    log -= log.max(axis=2, keepdims=True)
+    maps = np.exp(log)
+    return (maps / maps.sum(axis=2, keepdims=True)).astype(np.float32)
