@@ -44,6 +44,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import peer_mobilesam
 from _common import print_table
 
 from patina.image import load
@@ -206,15 +207,20 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
     """Every method on the GrabCut images with ``scribbles_set1`` or the robot user's strokes
     (:func:`robot_scribbles`); any may be skipped (``--skip``), cv2.grabCut included.
 
-    cv2.grabCut is the reference of the ratios and of the per-image gaps when it runs.
+    cv2.grabCut is the reference of the ratios; the per-image gaps are to the better of
+    cv2.grabCut and MobileSAM (:mod:`peer_mobilesam`) when both run. MobileSAM's encoder
+    runs once per image (kept for the next stroke set); its time and the prompt's are
+    reported apart, and the default's time includes the encoder's when it uses it.
     """
     from skimage.segmentation import random_walker
 
     default, alone, update = ("DeepProp (default: + graph-cut fusion)",
                               "DeepProp alone (refine=False)", "DeepProp update (+1 stroke)")
+    bare = "DeepProp default without the encoder (encoder='none')"
+    sam = "MobileSAM from the strokes (peer)"
     plain_scm = "SCM without discrimination (Eq. R1 only)"
-    methods = [default, alone, update, "IP (Li et al. 2010)", "SCM (Xu et al. 2013)",
-               plain_scm, "random_walker", "cv2.grabCut"]
+    methods = [default, bare, alone, update, "IP (Li et al. 2010)", "SCM (Xu et al. 2013)",
+               plain_scm, "random_walker", sam, "cv2.grabCut"]
     methods = [m for m in methods if m.split(" (")[0] not in skip and m not in skip]
     if not methods:
         raise SystemExit("--skip leaves no method to run")
@@ -222,16 +228,35 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
     times = {m: [] for m in methods}
     names, accuracy, net_accuracy, phases = [], [], [], {}
     learn_fresh, learn_update, agreement, corrected = [], [], [], []
-    deepprop = default in scores or alone in scores
+    deepprop = default in scores or alone in scores or bare in scores
+    encoder = Propagator(np.zeros((9, 9, 3), np.float32), encoder="auto").encoder
     for name, image, labels, trimap in _grabcut_items(data, limit, scribbles):
         names.append(name)
         strokes = Scribbles(labels, _COLORS)
+        if sam in scores or (deepprop and encoder):
+            emb, t_enc, c_enc = peer_mobilesam.embedding(name, image)
+            phases.setdefault("MobileSAM encoder (once per image; CPU s beside)", []).append(
+                t_enc)
+            phases.setdefault("  its CPU seconds", []).append(c_enc)
+        if sam in scores:
+            fg, t_prompt = peer_mobilesam.segment(emb, labels)
+            scores[sam].append(_f1(fg, trimap))
+            times[sam].append(t_enc + t_prompt)
+            phases.setdefault("MobileSAM prompt (2 predicts)", []).append(t_prompt)
         if deepprop:
-            prop = Propagator(image)
+            prop = Propagator(image, encoder="auto")
+            if prop.encoder:
+                prop.embedding = emb  # the peer's pass (the same encoder at the same size)
             seg, t_default = _profiled_fit_predict(prop, strokes, phases)
             if default in scores:
                 scores[default].append(_f1(seg.labels == 0, trimap))
-                times[default].append(t_default)
+                times[default].append(t_default + (t_enc if prop.encoder else 0.0))
+            if bare in scores:
+                prop.encoder, prop._fusion = None, None  # a fresh fusion without it
+                fused, t_bare = _timed(prop.predict)
+                scores[bare].append(_f1(fused.labels == 0, trimap))
+                times[bare].append(t_default - phases["fusion"][-1] + t_bare
+                                   - phases["  estimation again (cached features)"][-1])
             prop.refine = False
             raw, t_raw = _timed(prop.predict)
             again = phases["  estimation again (cached features)"][-1]
@@ -246,7 +271,10 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
             net_accuracy.append(float(np.mean(network == labels.ravel()[on])))
         if update in scores:
             # Update: fit without one stroke, then add it; compare with a fresh fit.
-            partial = Propagator(image).fit(Scribbles(_without_last_stroke(labels), _COLORS))
+            partial = Propagator(image, encoder="auto")
+            if partial.encoder:
+                partial.embedding = emb
+            partial.fit(Scribbles(_without_last_stroke(labels), _COLORS))
             partial.predict()  # an update starts from the last result (its fusion is reused)
             _, t_up = _timed(partial.update, strokes)
             up, t_up_pred = _timed(partial.predict)
@@ -315,6 +343,9 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
                 ratio_of=5 if peer is not None else None, baseline_row=peer or 0,
                 note="; ".join(notes))
     gc = np.array([s[2] for s in scores["cv2.grabCut"]]) if peer is not None else None
+    if gc is not None and sam in scores:
+        gc = np.maximum(gc, [s[2] for s in scores[sam]])
+    versus = "the better of cv2.grabCut and MobileSAM" if sam in scores else "cv2.grabCut"
     worst_rows = []
     for m in methods:
         f = np.array([s[2] for s in scores[m]])
@@ -323,10 +354,10 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
         if gc is not None:
             row += [float((f - gc).min()), int(np.sum(f - gc < -0.10))]
         worst_rows.append(row)
-    print_table("Five worst images per method (F1)" + (", and the gap to cv2.grabCut per image"
+    print_table("Five worst images per method (F1)" + (f", and the gap to {versus} per image"
                                                          if gc is not None else "")
                 + f" ({strokes_name})",
-                ["method", "five worst"] + (["min F1 - grabCut", "images > 0.10 below grabCut"]
+                ["method", "five worst"] + (["min F1 - best peer", "images > 0.10 below it"]
                                             if gc is not None else []), worst_rows)
     # The fusion's parameters (colour model, weights) were chosen on the images at even
     # positions of the sorted names; the odd ones were not looked at.
@@ -339,11 +370,11 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
         halves.append(row)
     print_table(f"F1 by half ({strokes_name}): even positions of the sorted names (where the "
                 "fusion was tuned) and odd positions (held out)",
-                ["method", "F1 even", "F1 odd"] + (["even - grabCut", "odd - grabCut"]
+                ["method", "F1 even", "F1 odd"] + (["even - best peer", "odd - best peer"]
                                                    if gc is not None else []), halves)
     if gc is not None:
         first = np.array([s[2] for s in scores[methods[0]]])
-        print(f"  per image, {methods[0]} - cv2.grabCut (F1): " + ", ".join(
+        print(f"  per image, {methods[0]} - {versus} (F1): " + ", ".join(
             f"{n} {g:+.3f}" for n, g in sorted(zip(names, first - gc, strict=True),
                                                 key=lambda item: item[1])), flush=True)
     if phases:
@@ -799,7 +830,7 @@ def main(argv: list[str]) -> None:
         if "robot" in sets:
             quality(args.data, args.limit,
                     skip | {"DeepProp update", "IP", "SCM", "SCM without discrimination",
-                            "random_walker"}, "robot")
+                            "random_walker"}, "robot")  # MobileSAM reuses set 1's embeddings
     if args.data and args.only in (None, "ablation"):
         ablation(args.data, args.limit,
                  [int(v) for v in args.variants.split(",")] if args.variants else None)
