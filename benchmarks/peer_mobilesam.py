@@ -22,23 +22,33 @@ Set-up (recorded here as the issue asks):
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
+import torch
 
 from patina.propagation import mobile_sam
 
 _EMBEDDINGS: dict[tuple[str, int], tuple[mobile_sam.Embedding, float, float]] = {}
 
 
-def embedding(name: str, image: np.ndarray, size: int = mobile_sam.IMAGE_SIZE
-              ) -> tuple[mobile_sam.Embedding, float, float]:
+def embedding(name: str, image: np.ndarray, size: int = mobile_sam.IMAGE_SIZE,
+              cache: Path | None = None) -> tuple[mobile_sam.Embedding, float, float]:
     """The image's embedding, and the wall and CPU seconds its encoder pass took (the
-    first time: later calls return the kept one, so every stroke set reuses it)."""
+    first time: later calls return the kept one, so every stroke set reuses it). With
+    ``cache``, kept on disk too (with its times), for a stroke set run in another process."""
     key = (name, size)
+    path = None if cache is None else cache / f"{name}-{size}.pt"
+    if key not in _EMBEDDINGS and path is not None and path.exists():
+        _EMBEDDINGS[key] = torch.load(path, weights_only=False)
     if key not in _EMBEDDINGS:
         wall, cpu = time.perf_counter(), time.process_time()
         out = mobile_sam.encode(image, size=size)
         _EMBEDDINGS[key] = (out, time.perf_counter() - wall, time.process_time() - cpu)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            torch.save(_EMBEDDINGS[key], path.with_suffix(".tmp"))
+            path.with_suffix(".tmp").replace(path)
     return _EMBEDDINGS[key]
 
 

@@ -185,18 +185,34 @@ def _grabcut(image: np.ndarray, scribbles) -> np.ndarray:
     return ((mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)).astype(np.int32)
 
 
+def _mobile_sam(propagator, scribbles) -> np.ndarray | None:
+    """The learned peer on the same strokes: MobileSAM prompted from them, each label but
+    label 0 (the background) against the rest (:mod:`patina.propagation.encoder`), on the
+    propagator's embedding; None without MobileSAM."""
+    from ..propagation.encoder import encoder_maps
+
+    if propagator.embedding is None:
+        return None
+    maps = encoder_maps(propagator.embedding, scribbles.labels, scribbles.n_labels, 0)
+    return np.argmax(maps, axis=2)
+
+
 def demo(progress=None) -> list[Panel]:
     """Each application on scikit-image's chelsea (bundled strokes) or the Levin-style rose,
-    with the segmentation's peer, cv2.grabCut, on the same strokes beside it."""
-    from ..propagation import colorize, recolor, segment, tone
+    with the segmentation's peers, cv2.grabCut and (when installed) MobileSAM, on the same
+    strokes beside it."""
+    from ..propagation import Propagator, colorize, recolor, tone
     from ..samples import load_sample
 
     cat = load_sample("chelsea")
     strokes_path = resources.files("patina") / "samples" / "chelsea_strokes.png"
     strokes = read_scribbles(strokes=load(Path(str(strokes_path))), like=cat)
-    seg = segment(cat, strokes, progress=subrange(progress, 0.0, 0.3))
+    # segment()'s steps, so that the MobileSAM peer reuses the default's encoder pass.
+    propagator = Propagator(cat).fit(strokes, subrange(progress, 0.0, 0.2))
+    seg = propagator.predict(subrange(progress, 0.2, 0.3))
     overlay = (0.5 * cat + 0.5 * seg.label_image()).astype(np.float32)
     peer = (0.5 * cat + 0.5 * strokes.colors[_grabcut(cat, strokes)]).astype(np.float32)
+    learned = _mobile_sam(propagator, strokes)
     gray = load_sample("rose_gray")
     marked = read_scribbles(marked=load_sample("rose_marked"), like=gray)
     rose = colorize(gray, marked, progress=subrange(progress, 0.3, 0.55))
@@ -207,6 +223,10 @@ def demo(progress=None) -> list[Panel]:
         Panel("segment: chelsea (DeepProp)", cat, stroke_overlay(strokes), overlay),
         Panel("segment: chelsea (the peer, cv2.grabCut: fur and eyes as one foreground)", cat,
               stroke_overlay(strokes), peer),
+        *([Panel("segment: chelsea (the peer, MobileSAM from 10 points per stroke colour)",
+                 cat, stroke_overlay(strokes),
+                 (0.5 * cat + 0.5 * strokes.colors[learned]).astype(np.float32))]
+          if learned is not None else []),
         Panel("colorize: rose (DeepProp)", gray, stroke_overlay(marked), rose),
         Panel("recolor: chelsea, fur red, eyes green, background kept", cat,
               stroke_overlay(strokes), recolored),

@@ -168,8 +168,9 @@ def _log_mixture(colours: np.ndarray, fit: np.ndarray, components: int,
 def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, strokes: np.ndarray,
                      fuse: Callable[..., Fusion], *, iterations: int = 2,
                      network_weight: float = 0.3, start: Callable[..., Fusion] | None = None,
-                     start_iterations: int = 0, previous: Fusion | None = None,
-                     rng: np.random.Generator, progress: Progress = None) -> Fusion:
+                     start_iterations: int = 0, start_from_maps: bool = False,
+                     previous: Fusion | None = None, rng: np.random.Generator,
+                     progress: Progress = None) -> Fusion:
     """The fusion of ``probabilities`` alternated with the labels' colour models (module doc).
 
     Parameters
@@ -194,6 +195,10 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
         Colour-only cuts from GrabCut's start before the first cut with D, in a
         fresh fusion (no ``previous``); 0 starts the colour models from the
         network's cut instead (fresh, or resumed from ``previous``).
+    start_from_maps : bool
+        GrabCut's start gives every unstroked pixel its most probable label in
+        ``probabilities`` instead of the background's (with a learned encoder's masks
+        in the maps, :mod:`.encoder`: a start from its mask).
     previous : Fusion, optional
         The last fusion of this image (an update's): with ``start_iterations``
         the colour models start from its labels (the strokes on them), without
@@ -217,7 +222,8 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
     if previous is None and colour_start:
         # GrabCut's start: the strokes, every other pixel the background's. A label
         # whose strokes the fusion's grid lost has no colours to fit: no such start.
-        labels = np.where(strokes >= 0, strokes, _background(probabilities))
+        labels = np.where(strokes >= 0, strokes, np.argmax(probabilities, axis=2)
+                          if start_from_maps else _background(probabilities))
         if not _all_present(labels, k):
             labels = None
     grabcut = labels is not None

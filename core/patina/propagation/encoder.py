@@ -22,19 +22,28 @@ from ..errors import InputError
 from . import mobile_sam
 from .colour_model import _background
 
-__all__ = ["ENCODERS", "background_label", "encoder_maps", "pool", "resolve_encoder"]
+__all__ = ["AUTO_MIN_SIDE", "ENCODERS", "background_label", "encoder_maps", "pool",
+           "resolve_encoder"]
 
 background_label = _background
 
 ENCODERS = ("auto", "mobile_sam", "none")
 
 
-def resolve_encoder(encoder: str | None) -> str | None:
-    """``"mobile_sam"`` or None: ``"auto"`` is MobileSAM when its weights are installed."""
+# "auto" leaves images whose longer side is under this out: the encoder's input is 1024
+# (a 4x upscale and more below 256), and its pass (3.3 s on 2 cores) would outweigh a small
+# image's whole fit.
+AUTO_MIN_SIDE = 256
+
+
+def resolve_encoder(encoder: str | None, shape: tuple[int, int]) -> str | None:
+    """``"mobile_sam"`` or None: ``"auto"`` is MobileSAM when its weights are installed and
+    the image's longer side is at least ``AUTO_MIN_SIDE``."""
     if encoder is None or encoder == "none":
         return None
     if encoder == "auto":
-        return "mobile_sam" if mobile_sam.available() else None
+        return ("mobile_sam" if mobile_sam.available() and max(shape) >= AUTO_MIN_SIDE
+                else None)
     if encoder == "mobile_sam":
         if not mobile_sam.available():
             raise InputError("encoder", f'"auto" or "none" (MobileSAM\'s weights, '

@@ -49,6 +49,7 @@ from PIL import Image
 from torch import nn
 
 from ..errors import InputError
+from .network import one_thread
 
 __all__ = ["IMAGE_SIZE", "WEIGHTS_PACKAGE", "WEIGHTS_SHA256", "Embedding", "MobileSAM",
            "available", "encode", "load", "predict", "weights_path"]
@@ -500,7 +501,9 @@ def encode(image: np.ndarray, device: str | torch.device = "cpu",
     model = load(device)
     x = torch.from_numpy((pixels - np.float32(_PIXEL_MEAN)) / np.float32(_PIXEL_STD))
     x = F.pad(x.permute(2, 0, 1)[None], (0, size - rw, 0, size - rh)).to(device)
-    with torch.inference_mode():
+    # One thread, as the network's work (network.one_thread): on 2 shared cores a second
+    # one cost more in hand-offs than it gained.
+    with torch.inference_mode(), one_thread(torch.device(device)):
         features = model.image_encoder(x)
     return Embedding(features, size, (rh, rw), (h, w))
 
@@ -538,7 +541,7 @@ def predict(embedding: Embedding, points: np.ndarray, positive: np.ndarray,
     h, w = e.shape
     scaled = points * np.array([e.resized[1] / w, e.resized[0] / h])
     grid = tuple(e.features.shape[2:])
-    with torch.inference_mode():
+    with torch.inference_mode(), one_thread(device):
         coords = torch.as_tensor(scaled, dtype=torch.float32, device=device)[None]
         kinds = torch.as_tensor(positive.astype(np.int64), device=device)[None]
         sparse, dense = model.prompt_encoder(coords, kinds, e.size, mask_input, grid)
