@@ -7,9 +7,11 @@ array helpers return a new float32 array.
 
 from __future__ import annotations
 
+import dataclasses
 import numbers
 import os
 from collections.abc import Iterable
+from typing import TypeVar
 
 import numpy as np
 
@@ -18,15 +20,38 @@ from .errors import InputError
 #: What converting a caller's value to a number or an array may raise (``float("x")``,
 #: ragged lists, ``float(10**400)``): catch these and raise :class:`InputError` instead.
 CONVERSION_ERRORS = (TypeError, ValueError, OverflowError)
+_Options = TypeVar("_Options")
+_DEFAULT_MAX_PIXELS = 200_000_000
+
+
+def _max_pixels_from_environment() -> int | None:
+    """PATINA_MAX_PIXELS, or the default; None (refuse every image) if it is not a number."""
+    text = os.environ.get("PATINA_MAX_PIXELS")
+    if text is None or not text.strip():
+        return _DEFAULT_MAX_PIXELS
+    try:
+        value = int(float(text))
+    except (ValueError, OverflowError):
+        return None
+    return value if value > 0 else None
+
+
+#: Largest image, in pixels, that :func:`patina.image.load` decodes and the methods accept
+#: (checked from the file's header, before decoding). ``PATINA_MAX_PIXELS`` sets it at import.
+MAX_PIXELS: int | None = _max_pixels_from_environment()
 
 __all__ = [
     "CONVERSION_ERRORS",
+    "MAX_PIXELS",
     "as_image",
     "as_mask",
     "available_memory",
     "check_choice",
+    "check_fields",
     "check_flag",
     "check_number",
+    "check_options",
+    "check_parameters",
     "check_pixels",
     "check_seed",
     "check_working_set",
@@ -37,14 +62,12 @@ __all__ = [
 
 
 def check_pixels(height: int, width: int, name: str = "image", detail: str = "") -> None:
-    """Refuse an image larger than ``patina.image.MAX_PIXELS`` pixels, before any work.
+    """Refuse an image larger than :data:`MAX_PIXELS` pixels, before any work.
 
     The limit (default 200 megapixels) is set by the environment variable
-    ``PATINA_MAX_PIXELS`` at import, or by assigning ``patina.image.MAX_PIXELS``.
+    ``PATINA_MAX_PIXELS`` at import, or by assigning ``patina.validate.MAX_PIXELS``.
     """
-    from . import image  # the limit lives with the loaders; image imports this module
-
-    limit = image.MAX_PIXELS
+    limit = MAX_PIXELS
     if limit is None:
         raise InputError("PATINA_MAX_PIXELS", "a positive whole number of pixels",
                          os.environ.get("PATINA_MAX_PIXELS"))
@@ -175,7 +198,7 @@ def as_image(
     ------
     InputError
         Wrong dimensionality or channel count, too small, NaN or infinity,
-        values outside [0, 1], more than ``patina.image.MAX_PIXELS`` pixels, or a
+        values outside [0, 1], more than :data:`MAX_PIXELS` pixels, or a
         working set that does not fit in memory.
     """
     try:
@@ -248,8 +271,9 @@ def check_number(
     *,
     integer: bool = False,
     low_open: bool = False,
+    high_open: bool = False,
 ) -> float | int:
-    """Check that ``value`` is a finite number in [low, high] (or (low, high]).
+    """Check that ``value`` is a finite number in [low, high] (either end open if asked).
 
     Returns it as ``int`` when ``integer`` is set, else as ``float``.
     """
@@ -259,12 +283,76 @@ def check_number(
         raise InputError(name, kind, value)
     number = int(value) if integer else float(value)
     below = low is not None and (number <= low if low_open else number < low)
-    above = high is not None and number > high
+    above = high is not None and (number >= high if high_open else number > high)
     if below or above:
         lo = "-inf" if low is None else f"{low:g}"
         hi = "inf" if high is None else f"{high:g}"
-        raise InputError(name, f"{kind} in {'(' if low_open else '['}{lo}, {hi}]", value)
+        raise InputError(name, f"{kind} in {'(' if low_open else '['}{lo}, {hi}"
+                         f"{')' if high_open else ']'}", value)
     return number
+
+
+def check_parameters(spec, values: dict[str, object]) -> dict[str, object]:
+    """Check each of ``values`` against its parameter of ``spec`` (a :class:`patina.specs.Spec`).
+
+    The one check of every method's parameters: numbers in their range (ends
+    open where the spec says), odd integers, flags, choices, colours (as
+    :func:`parse_color`); None stays None where the spec's default is None (the
+    method chooses). Returns the checked values (numbers as ``float`` or ``int``).
+    An unknown name is refused, naming the parameters there are.
+    """
+    checked = {}
+    for name, value in values.items():
+        try:
+            p = spec[name]
+        except KeyError:
+            raise InputError(name, "one of the parameters " + ", ".join(spec.names()), value,
+                             "unknown keyword") from None
+        if value is None and p.auto:
+            checked[name] = None
+        elif p.kind in ("float", "int"):
+            number = check_number(value, name, p.low, p.high, integer=p.kind == "int",
+                                  low_open=p.low_open, high_open=p.high_open)
+            if p.odd and number % 2 == 0:
+                raise InputError(name, f"an odd integer in {p.range_text()}", value)
+            checked[name] = number
+        elif p.kind == "bool":
+            checked[name] = check_flag(value, name)
+        elif p.kind == "choice":
+            checked[name] = check_choice(value, name, p.values())
+        else:
+            checked[name] = parse_color(value, name)
+    return checked
+
+
+def check_fields(options: object, spec, names: Iterable[str] | None = None) -> None:
+    """Check the fields ``names`` (default: all) of a frozen option dataclass against ``spec``.
+
+    The ``__post_init__`` of every option dataclass: :func:`check_parameters`
+    on its fields, the checked values (numbers as ``float`` or ``int``) written
+    back.
+    """
+    names = [f.name for f in dataclasses.fields(options)] if names is None else list(names)
+    for name, value in check_parameters(spec, {n: getattr(options, n) for n in names}).items():
+        object.__setattr__(options, name, value)
+
+
+def check_options(cls: type[_Options], options: object, name: str = "params",
+                  fields: dict[str, object] | None = None) -> _Options:
+    """The one way a method takes an option dataclass: ``options`` (an instance of
+    ``cls``, or None for its defaults, the spec's) with ``fields`` replaced.
+
+    ``fields`` maps field names to the method's keywords, None keeping the
+    field of ``options``; the dataclass checks the result (its ``__post_init__``,
+    :func:`check_fields`), so a bad value raises the :class:`InputError` that
+    names the field either way.
+    """
+    if options is None:
+        options = cls()
+    elif not isinstance(options, cls):
+        raise InputError(name, f"a {cls.__name__} or None", options)
+    given = {k: v for k, v in (fields or {}).items() if v is not None}
+    return dataclasses.replace(options, **given) if given else options
 
 
 def check_flag(value: object, name: str) -> bool:

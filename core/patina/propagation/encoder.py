@@ -22,13 +22,9 @@ from ..errors import InputError
 from . import mobile_sam
 from .colour_model import _background
 
-__all__ = ["AUTO_MIN_SIDE", "ENCODERS", "background_label", "encoder_maps", "pool",
-           "resolve_encoder"]
+__all__ = ["AUTO_MIN_SIDE", "background_label", "encoder_maps", "pool", "resolve_encoder"]
 
 background_label = _background
-
-ENCODERS = ("auto", "mobile_sam", "none")
-
 
 # "auto" leaves images whose longer side is under this out: the encoder's input is 1024
 # (a 4x upscale and more below 256), and its pass (3.3 s on 2 cores) would outweigh a small
@@ -36,11 +32,16 @@ ENCODERS = ("auto", "mobile_sam", "none")
 AUTO_MIN_SIDE = 256
 
 
-def resolve_encoder(encoder: str | None, shape: tuple[int, int]) -> str | None:
-    """``"mobile_sam"`` or None: ``"auto"`` is MobileSAM when its weights are installed and
-    the image's longer side is at least ``AUTO_MIN_SIDE``."""
-    if encoder is None or encoder == "none":
-        return None
+def resolve_encoder(encoder: str, shape: tuple[int, int]) -> str | None:
+    """``"mobile_sam"`` or None for ``FusionOptions.encoder`` (a checked choice of
+    :data:`patina.specs.propagation.SPEC`) on an image of ``shape``: ``"auto"`` is MobileSAM
+    when its weights are installed and the image's longer side is at least ``AUTO_MIN_SIDE``.
+
+    Raises
+    ------
+    InputError
+        ``"mobile_sam"`` without its weights' package.
+    """
     if encoder == "auto":
         return ("mobile_sam" if mobile_sam.available() and max(shape) >= AUTO_MIN_SIDE
                 else None)
@@ -49,7 +50,7 @@ def resolve_encoder(encoder: str | None, shape: tuple[int, int]) -> str | None:
             raise InputError("encoder", f'"auto" or "none" (MobileSAM\'s weights, '
                              f'{mobile_sam.WEIGHTS_PACKAGE}, are not installed)', encoder)
         return encoder
-    raise InputError("encoder", " or ".join(f'"{e}"' for e in ENCODERS) + " or None", encoder)
+    return None
 
 
 def encoder_maps(embedding: mobile_sam.Embedding, strokes: np.ndarray, k: int,

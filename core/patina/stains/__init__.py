@@ -7,13 +7,18 @@ and lay down deposit, after Dorsey et al.'s model as the thesis modifies
 it (§3.2). A control mesh (a cubic Bézier patch, §3.2.2) sets the wall's
 perspective, so that streaks get narrower and fainter where it recedes.
 
-:func:`water_stains` runs it all; :class:`StainParameters` documents the
-six parameters; :class:`.simulate.Simulation` is the step-by-step core.
+:func:`water_stains` runs it all.
+
+- :mod:`.params`: :class:`StainParameters`, the six parameters (from
+  :mod:`patina.specs.stains`), and the model's fixed constants.
+- :mod:`.simulate`: :class:`.simulate.Simulation`, the step-by-step core (§3.2).
+- :mod:`.displacement`: displacement from the luminance variations (Eqs. 3.5-3.7).
+- :mod:`.mesh`: the control mesh, a cubic Bézier patch and its grid (§3.2.2).
+- :mod:`.render`: the stain layer and the composited photograph.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -21,10 +26,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..image import luminance
+from ..inputs.polyline import clip_polyline
 from ..progress import Progress, check_progress, report
-from ..validate import CONVERSION_ERRORS, as_image, check_choice, check_seed
+from ..validate import CONVERSION_ERRORS, as_image, check_options, check_parameters, check_seed
 from .mesh import control_points, identity_grid, mesh_grid
-from .params import MODELS, StainParameters
+from .params import SPEC, StainParameters
 from .render import DEFAULT_COLOR, composite, parse_color, pick_color, stain_layer
 
 __all__ = ["StainParameters", "StainResult", "water_stains"]
@@ -72,19 +78,10 @@ class StainResult:
     seed: int
 
 
-def _parameters(params: object, **fields: float | None) -> StainParameters:
-    """``params`` (default: the defaults) with the fields given as keywords replaced."""
-    if params is None:
-        params = StainParameters()
-    elif not isinstance(params, StainParameters):
-        raise InputError("params", "a StainParameters or None", params)
-    given = {name: value for name, value in fields.items() if value is not None}
-    return dataclasses.replace(params, **given) if given else params
-
-
 def _polylines(lines: object, name: str, shape: tuple[int, int], *, inside: bool
                ) -> list[np.ndarray]:
-    """Validate control lines: a sequence of (n >= 2, 2) finite arrays with length > 0."""
+    """Validate control lines: a sequence of (n >= 2, 2) finite arrays with length > 0;
+    ``inside``: clipped at the image's area (each line must cross it)."""
     if isinstance(lines, np.ndarray) and lines.ndim == 2:
         lines = [lines]
     if isinstance(lines, str) or not isinstance(lines, Sequence | np.ndarray):
@@ -103,11 +100,18 @@ def _polylines(lines: object, name: str, shape: tuple[int, int], *, inside: bool
             raise InputError(label, "finite coordinates", points)
         if not np.any(points[1:] != points[:-1]):  # (a difference could overflow)
             raise InputError(label, "a line of non-zero length", points.tolist())
-        if inside and (points[:, 0].min() < -0.5 or points[:, 0].max() > width - 0.5
-                       or points[:, 1].min() < -0.5 or points[:, 1].max() > height - 0.5):
-            raise InputError(label, f"a line inside the {width} x {height} image",
+        if not inside or (points[:, 0].min() >= -0.5 and points[:, 0].max() <= width - 0.5
+                          and points[:, 1].min() >= -0.5 and points[:, 1].max() <= height - 0.5):
+            out.append(points)  # a terminal line (clipped where drawn), or inside the image
+            continue
+        # Clipped at the image's area, as terminal lines are where they are drawn: the
+        # parts of a source line (an SVG arc, say) that leave the image emit nothing.
+        pieces = [p for p in clip_polyline(points, (-0.5, -0.5, width - 0.5, height - 0.5))
+                  if np.any(p[1:] != p[:-1])]
+        if not pieces:
+            raise InputError(label, f"a line crossing the {width} x {height} image",
                              points.tolist())
-        out.append(points)
+        out += pieces
     return out
 
 
@@ -138,10 +142,10 @@ def water_stains(
     image : (H, W) or (H, W, C) array_like, C in {1, 3, 4}
         The photograph, float in [0, 1] or 8/16-bit integers. Not modified.
     sources : sequence of (N, 2) array_like
-        Source lines, polylines of (x, y) pixel coordinates inside the
-        image (x, y in [-0.5, W - 0.5] x [-0.5, H - 0.5]); particles start at
-        random points along them (§3.1.1). A single (N, 2) ndarray is taken
-        as one line.
+        Source lines, polylines of (x, y) pixel coordinates crossing the
+        image (x, y in [-0.5, W - 0.5] x [-0.5, H - 0.5]; the parts outside it
+        are clipped off); particles start at random points along them
+        (§3.1.1). A single (N, 2) ndarray is taken as one line.
     terminals : sequence of (N, 2) array_like, optional
         Terminal lines: a particle is removed when its footprint touches
         one. They may extend beyond the image.
@@ -220,11 +224,12 @@ def water_stains(
     # Measured peak: about 48 bytes per pixel besides the image's float32 copy (fields,
     # density, layer, composite); refuse up front what cannot fit rather than fail part-way.
     img = as_image(image, working_set=48 + 4 * 4)
-    model = check_choice(model, "model", MODELS)
+    model = check_parameters(SPEC, {"model": model})["model"]
     height, width = img.shape[:2]
-    params = _parameters(params, water_amount=water_amount, particle_size=particle_size,
-                         absorptivity=absorptivity, roughness=roughness,
-                         deposition_amount=deposition_amount, resolvability=resolvability)
+    params = check_options(StainParameters, params, "params", {
+        "water_amount": water_amount, "particle_size": particle_size,
+        "absorptivity": absorptivity, "roughness": roughness,
+        "deposition_amount": deposition_amount, "resolvability": resolvability})
     source_lines = _polylines(sources, "sources", (height, width), inside=True)
     if not source_lines:
         raise InputError("sources", "at least one source line", sources)
