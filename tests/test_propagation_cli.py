@@ -122,3 +122,16 @@ def test_demo_panels(demo_panels):
     red = recolor.result[fur].mean(axis=(0, 1))
     assert red[0] > 0.75 and red[1] < 0.3 and red[2] < 0.3
     assert tone.result[background].mean() < 0.75 * tone.image[background].mean()
+
+
+def test_segment_encoder_option_reaches_the_fusion_options():
+    from patina.cli import build_parser
+    from patina.commands.propagate import _options
+    from patina.propagation import FusionOptions
+
+    base = ["segment", "image.png", "--scribbles", "strokes.png", "--out", "out.png"]
+    args = build_parser().parse_args([*base, "--encoder", "none", "--no-refine"])
+    assert _options(args)["fusion"] == FusionOptions(refine=False, encoder="none")
+    assert "fusion" not in _options(build_parser().parse_args(base))  # the spec's defaults
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([*base, "--encoder", "sam2"])
