@@ -7,6 +7,7 @@ import patina
 from patina.cli import main
 from patina.image import load, save
 from patina.inputs import read_scribbles
+from patina.propagation import mobile_sam
 
 
 @pytest.fixture()
@@ -100,8 +101,11 @@ def test_bad_command_line_input_exits_2(files, capsys):
 
 def test_demo_panels(demo_panels):
     panels = [p for p in demo_panels if p.command in ("segment", "colorize", "recolor", "tone")]
-    # DeepProp's segmentation, then its peer (cv2.grabCut) on the same strokes.
-    assert [p.command for p in panels] == ["segment", "segment", "colorize", "recolor", "tone"]
+    # DeepProp's segmentation, then its peers on the same strokes: cv2.grabCut, and
+    # MobileSAM where its weights are installed.
+    peers = 2 if mobile_sam.available() else 1
+    assert [p.command for p in panels] == ["segment"] * (1 + peers) + ["colorize", "recolor",
+                                                                       "tone"]
     for panel in panels:
         assert panel.result.ndim == 3 and panel.result.shape[2] == 3
         assert panel.result.dtype == np.float32
@@ -110,7 +114,7 @@ def test_demo_panels(demo_panels):
         on = panel.controls[:, :, 3] == 1
         assert 0.005 < on.mean() < 0.3
         assert len(np.unique(panel.controls[on, :3], axis=0)) <= 16
-    _, _, colorize, recolor, tone = panels
+    *_, colorize, recolor, tone = panels
     # A grey rose in, a coloured one out.
     assert np.ptp(colorize.image, axis=2).max() <= 3 / 255
     assert np.ptp(colorize.result, axis=2).mean() > 0.05
