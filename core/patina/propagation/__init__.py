@@ -8,6 +8,8 @@
   with :mod:`.colour_model` (the labels' colour models, its second data term),
   :mod:`.connectivity` (each label's regions connected to its strokes) and
   :mod:`.maxflow` (Boykov and Kolmogorov's minimum cut).
+- :mod:`.encoder`: a learned encoder's stroke-prompted masks in the fusion's data term
+  (added), :mod:`.mobile_sam` the encoder (MobileSAM in plain torch, packaged weights).
 - :mod:`.instant`: Instant Propagation (Li et al. 2010), a baseline.
 - :mod:`.sparse_control`: the Sparse Control Model (Xu et al. 2013), the other baseline.
 - :mod:`.propagator`: :class:`Propagator`, the interactive fit/update/predict loop.
