@@ -67,8 +67,11 @@ def _options(args: argparse.Namespace) -> dict:
     options = {"method": args.method, "seed": args.seed}
     if args.full_resolution:
         options["estimation"] = EstimationOptions(superpixel_fraction=None)
-    if not getattr(args, "refine", True):  # --no-refine (segment only)
-        options["fusion"] = FusionOptions(refine=False)
+    # --no-refine and --encoder (segment only).
+    fusion = {name: getattr(args, name) for name in ("refine", "encoder")
+              if getattr(args, name, SPEC[name].default) != SPEC[name].default}
+    if fusion:
+        options["fusion"] = FusionOptions(**fusion)
     return options
 
 
@@ -148,7 +151,7 @@ def register(sub) -> None:
                             "paints each pixel with its label's stroke colour.")
     _common(parser, SPEC)
     parser.add_argument("--masks-dir", help="write an 8-bit soft mask per label here")
-    add_options(parser, SPEC, ("refine",))
+    add_options(parser, SPEC, ("refine", "encoder"))
     parser.set_defaults(func=run_segment)
 
     parser = sub.add_parser("colorize", help="colorize a grey image from colour strokes",
@@ -196,24 +199,42 @@ def _grabcut(image: np.ndarray, scribbles) -> np.ndarray:
     return ((mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)).astype(np.int32)
 
 
+def _mobile_sam(propagator, scribbles) -> np.ndarray | None:
+    """The learned peer on the same strokes: MobileSAM prompted from them, each label but
+    label 0 (the background) against the rest (:mod:`patina.propagation.encoder`), on the
+    propagator's embedding; None without MobileSAM."""
+    import numpy as np
+
+    from ..propagation.encoder import encoder_maps
+
+    if propagator.embedding is None:
+        return None
+    maps = encoder_maps(propagator.embedding, scribbles.labels, scribbles.n_labels, 0)
+    return np.argmax(maps, axis=2)
+
+
 def demo(progress=None) -> list[Panel]:
     """Each application on scikit-image's chelsea (bundled strokes) or the Levin-style rose,
-    with the segmentation's peer, cv2.grabCut, on the same strokes beside it."""
+    with the segmentation's peers, cv2.grabCut and (when installed) MobileSAM, on the same
+    strokes beside it."""
     import numpy as np
 
     from ..image import load
     from ..inputs import read_scribbles
     from ..progress import subrange
-    from ..propagation import colorize, recolor, segment, tone
+    from ..propagation import Propagator, colorize, recolor, tone
     from ..samples import load_sample
     from ._panels import Panel, stroke_overlay
 
     cat = load_sample("chelsea")
     strokes_path = resources.files("patina") / "samples" / "chelsea_strokes.png"
     strokes = read_scribbles(strokes=load(Path(str(strokes_path))), like=cat)
-    seg = segment(cat, strokes, progress=subrange(progress, 0.0, 0.3))
+    # segment()'s steps, so that the MobileSAM peer reuses the default's encoder pass.
+    propagator = Propagator(cat).fit(strokes, subrange(progress, 0.0, 0.2))
+    seg = propagator.predict(subrange(progress, 0.2, 0.3))
     overlay = (0.5 * cat + 0.5 * seg.label_image()).astype(np.float32)
     peer = (0.5 * cat + 0.5 * strokes.colors[_grabcut(cat, strokes)]).astype(np.float32)
+    learned = _mobile_sam(propagator, strokes)
     gray = load_sample("rose_gray")
     marked = read_scribbles(marked=load_sample("rose_marked"), like=gray)
     rose = colorize(gray, marked, progress=subrange(progress, 0.3, 0.55))
@@ -224,6 +245,10 @@ def demo(progress=None) -> list[Panel]:
         Panel("segment: chelsea (DeepProp)", cat, stroke_overlay(strokes), overlay),
         Panel("segment: chelsea (the peer, cv2.grabCut: fur and eyes as one foreground)", cat,
               stroke_overlay(strokes), peer),
+        *([Panel("segment: chelsea (the peer, MobileSAM from 10 points per stroke colour)",
+                 cat, stroke_overlay(strokes),
+                 (0.5 * cat + 0.5 * strokes.colors[learned]).astype(np.float32))]
+          if learned is not None else []),
         Panel("colorize: rose (DeepProp)", gray, stroke_overlay(marked), rose),
         Panel("recolor: chelsea, fur red, eyes green, background kept", cat,
               stroke_overlay(strokes), recolored),

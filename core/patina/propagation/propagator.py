@@ -22,8 +22,10 @@ from ..validate import (
     join_alpha,
     split_alpha,
 )
+from . import mobile_sam
 from .colour_model import Palette, fuse_with_colour
 from .connectivity import connect_to_strokes
+from .encoder import background_label, encoder_maps, pool, resolve_encoder
 from .estimate import estimate, network_estimator, superpixel_centres, superpixels
 from .features import FeatureCache, FeatureImage
 from .graphcut import Fusion, PixelGraph, fuse_labels, soft_masks
@@ -168,7 +170,8 @@ class Propagator:
 
     Each is checked when it is made and defaults to its class's defaults (those of
     :data:`patina.specs.propagation.SPEC` and ``LEARNING``); the instance keeps them
-    as attributes of the same names. The pipeline of :meth:`predict` reads as its
+    as attributes of the same names; :attr:`encoder` is ``fusion.encoder`` resolved for
+    this image ("mobile_sam" or None). The pipeline of :meth:`predict` reads as its
     steps: :meth:`estimate` (``estimation``), then :meth:`_fuse` (``fusion``) or
     :meth:`_smooth` (``smoothing``).
 
@@ -197,6 +200,10 @@ class Propagator:
         self.smoothing = check_options(SmoothingOptions, smoothing, "smoothing")
         self.fusion = check_options(FusionOptions, fusion, "fusion")
         self.learning = check_options(LearningOptions, learning, "learning")
+        # The encoder in use ("mobile_sam" or None): fusion.encoder resolved for this image.
+        self.encoder = resolve_encoder(self.fusion.encoder, self.image.shape[:2])
+        self._embedding = None
+        self._encoded: tuple | None = None  # (strokes, background, maps) of the last prompt
         self.scribbles: Scribbles | None = None
         self.net: DeepPropNet | None = None
         self._net_colors = np.zeros((0, 3), np.float32)
@@ -282,12 +289,47 @@ class Propagator:
             return 0
         return round(0.5 * np.sqrt(np.prod(self.graph.shape) / (int(self.segments.max()) + 1)))
 
+    @property
+    def embedding(self) -> mobile_sam.Embedding | None:
+        """The encoder's output for this image (computed once; None without an encoder).
+
+        May be set to one computed before for this image (a host's cache)."""
+        if self.encoder is None:
+            return None
+        if self._embedding is None:
+            rgb = self.image if self.image.shape[2] == 3 else np.repeat(self.image, 3, axis=2)
+            self._embedding = mobile_sam.encode(rgb, self.device, self.fusion.encoder_size)
+        return self._embedding
+
+    @embedding.setter
+    def embedding(self, value: mobile_sam.Embedding) -> None:
+        if not isinstance(value, mobile_sam.Embedding) or value.shape != self.shape:
+            raise InputError("embedding", f"a mobile_sam.Embedding of an image of shape "
+                             f"{self.shape}", value)
+        self._embedding = value
+        self._encoded = None
+
+    def encoder_maps(self, z: np.ndarray) -> np.ndarray:
+        """The encoder's maps from the current strokes, the background as ``z``'s border
+        gives it (:mod:`.encoder`; prompted once per stroke set)."""
+        strokes = self.scribbles.labels
+        background = background_label(z)
+        last = self._encoded
+        if last is None or last[1] != background or not np.array_equal(last[0], strokes):
+            self._encoded = (strokes.copy(), background,
+                             encoder_maps(self.embedding, strokes, z.shape[2], background))
+        return self._encoded[2]
+
     def _fuse(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Graph-cut labels from the maps (:mod:`.graphcut`), made soft masks at full size."""
         strokes = self.scribbles.labels
         options = self.fusion
         made_with = (options.smoothness, options.colour_iterations, options.grabcut_iterations,
-                     options.network_weight)
+                     options.network_weight, self.encoder, options.encoder_weight)
+        # The encoder's masks join the data term and give GrabCut's start its labels.
+        encoded = self.encoder is not None and options.encoder_weight > 0
+        if encoded:
+            z = pool(z, self.encoder_maps(z), options.encoder_weight)
         if self._fusion is None or self._fused_with != made_with:
             # A predict() with nothing changed since the last one keeps its labels: the
             # colour models' alternation, resumed, would move them on (colour_model).
@@ -305,6 +347,7 @@ class Propagator:
                                             network_weight=options.network_weight,
                                             start=grid if z.shape[2] == 2 else fuse,
                                             start_iterations=options.grabcut_iterations,
+                                            start_from_maps=encoded,
                                             previous=self._fusion,
                                             rng=np.random.default_rng(self.seed),
                                             progress=progress)
