@@ -124,12 +124,22 @@ def test_segment_with_the_encoder_keeps_strokes_and_labels_with_three_labels():
     labels[75:85, 78:82] = 1
     labels[5:8, 5:90] = 2
     strokes = Scribbles(labels, np.eye(3, dtype=np.float32))
+    reports = []
     seg = patina.segment(image, strokes,
                          fusion=FusionOptions(encoder="mobile_sam", encoder_size=256),
-                         learning=LearningOptions(max_epochs=3))
+                         learning=LearningOptions(max_epochs=3),
+                         progress=lambda fraction, message: reports.append((fraction, message)))
     on = labels >= 0
     assert np.array_equal(seg.labels[on], labels[on])
     assert np.mean(seg.labels[disk] == 0) > 0.9
+    # The bar only moves forward, in words: the learning by its steps, the encoder's pass
+    # (seconds on a CPU) block by block (issue 22: no stall without a new fraction).
+    fractions = [f for f, _ in reports]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    messages = [m for _, m in reports]
+    assert sum("learned encoder" in m for m in messages) == 12
+    assert sum(m.startswith("learning the strokes") for m in messages) >= 4
+    assert not any("Ω" in m or "epoch" in m for m in messages)
 
 
 @weights

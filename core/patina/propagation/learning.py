@@ -25,6 +25,10 @@ from .network import DeepPropNet, one_thread
 __all__ = ["Adam", "LearningOptions", "cross_entropy", "learn", "learn_head", "subsample",
            "update_sample"]
 
+# Mini-batches between progress reports: a step takes 2-20 ms, so a report every five keeps
+# the bar moving without a call per step.
+_REPORT_EVERY = 5
+
 
 @dataclass(frozen=True)
 class LearningOptions:
@@ -238,10 +242,13 @@ class Adam:
 def _stage(net: DeepPropNet, params: list[torch.nn.Parameter],
            forward: Callable[[torch.Tensor], torch.Tensor], targets: torch.Tensor,
            options: LearningOptions, generator: torch.Generator, progress: Progress,
-           max_steps: int | None = None) -> int:
+           what: str, max_steps: int | None = None) -> int:
     """One while-loop of Algorithm 2 (lines 3-9 or 10-16); returns the epochs run.
 
     ``forward`` maps a batch of rows of Omega' (a tensor of indices) to logits;
+    ``what`` is the progress message (the stage in a user's words), reported with
+    the fraction of the step budget after every few mini-batches, so that a stage
+    that stops early by the rule jumps to its end but never stalls;
     ``max_steps`` replaces ``options.max_steps``.
     """
     optimizer = Adam(params, options.learning_rate)
@@ -256,7 +263,9 @@ def _stage(net: DeepPropNet, params: list[torch.nn.Parameter],
     # longer converges" is read as: no gain of gamma |Omega'| on the best error
     # for ``patience`` epochs. E is the sum of the epoch's mini-batch losses
     # (Eqs. 6.12, 6.14 over Omega' as it was visited), which costs no extra pass.
-    for epoch in range(1, options.max_epochs + 1):
+    epochs = 0
+    while epochs < options.max_epochs:
+        epochs += 1
         order = torch.randperm(count, generator=generator).to(targets.device)
         error = 0.0
         for start in range(0, count, options.batch_size):
@@ -267,18 +276,19 @@ def _stage(net: DeepPropNet, params: list[torch.nn.Parameter],
             optimizer.step()
             error += float(losses.detach().sum())
             steps += 1
+            if steps % _REPORT_EVERY == 0:
+                report(progress, steps / budget, what)
             if steps >= budget:
                 break
         error *= count / min(count, start + options.batch_size)  # a cut-short epoch
-        report(progress, max(epoch / options.max_epochs, steps / budget),
-               f"epoch {epoch}: E/|Ω'| = {error / count:.3f}")
         if error < best - options.gamma * count:
             best, stale = error, 0
         else:
             stale += 1
         if error < options.epsilon * count or stale >= options.patience or steps >= budget:
             break
-    return epoch
+    report(progress, 1.0, what)
+    return epochs
 
 
 def learn(net: DeepPropNet, features: FeatureImage, index: np.ndarray, targets: np.ndarray,
@@ -310,14 +320,16 @@ def learn(net: DeepPropNet, features: FeatureImage, index: np.ndarray, targets: 
     with one_thread(patches.device):
         if warm or options.schedule == "joint":
             epochs = [_stage(net, list(net.parameters()), whole, labels, options, generator,
-                             progress)]
+                             progress, "learning the strokes' looks and places")]
         else:
             first = [*net.vfe.parameters(), *net.fc_v.parameters(), *net.le.parameters()]
             epochs = [_stage(net, first, lambda batch: net.logits(patches[batch], None),
-                             labels, options, generator, subrange(progress, 0.0, 0.5))]
+                             labels, options, generator, subrange(progress, 0.0, 0.5),
+                             "learning the strokes' looks (step 1 of 2)")]
             # Stage 2: theta_s and theta_cs were drawn at construction and are still untouched.
             epochs.append(_stage(net, list(net.parameters()), whole, labels, options,
-                                 generator, subrange(progress, 0.5, 1.0)))
+                                 generator, subrange(progress, 0.5, 1.0),
+                                 "learning the strokes' looks and places (step 2 of 2)"))
     net.eval()
     return epochs
 
@@ -347,7 +359,8 @@ def learn_head(net: DeepPropNet, cache: FeatureCache, index: np.ndarray, targets
     with one_thread(f_v.device):
         epochs = [_stage(net, net.head_parameters(),
                          lambda batch: net.head(f_v[batch], f_s[batch]), labels, options,
-                         generator, progress, options.update_steps)]
+                         generator, progress, "relearning with the new strokes",
+                         options.update_steps)]
     net.eval()
     return epochs
 

@@ -49,6 +49,7 @@ from PIL import Image
 from torch import nn
 
 from ..errors import InputError
+from ..progress import Progress, report
 from .network import one_thread
 
 __all__ = ["IMAGE_SIZE", "WEIGHTS_PACKAGE", "WEIGHTS_SHA256", "Embedding", "MobileSAM",
@@ -213,17 +214,21 @@ class TinyViT(nn.Module):
                                   nn.Conv2d(256, 256, 3, padding=1, bias=False),
                                   _LayerNorm2d(256))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, progress: Progress = None) -> torch.Tensor:
+        """``progress(fraction, message)`` after each of the 12 blocks (a pass takes
+        seconds on a CPU); it may raise :class:`patina.Cancelled`."""
         x = self.patch_embed.seq(x)
+        done, total = 0, sum(self.DEPTHS)
         for stage in self.layers:
-            if isinstance(stage.blocks[0], _MBConv):
-                for block in stage.blocks:
-                    x = block(x)
-            else:
+            tokens = not isinstance(stage.blocks[0], _MBConv)
+            if tokens:
                 b, c, h, w = x.shape
                 x = x.flatten(2).transpose(1, 2)
-                for block in stage.blocks:
-                    x = block(x, h, w)
+            for block in stage.blocks:
+                x = block(x, h, w) if tokens else block(x)
+                done += 1
+                report(progress, done / total, "reading the image's shapes (learned encoder)")
+            if tokens:
                 x = x.transpose(1, 2).reshape(b, c, h, w)
             if stage.downsample is not None:
                 x = stage.downsample(x)
@@ -475,7 +480,7 @@ class Embedding:
 
 
 def encode(image: np.ndarray, device: str | torch.device = "cpu",
-           size: int = IMAGE_SIZE) -> Embedding:
+           size: int = IMAGE_SIZE, progress: Progress = None) -> Embedding:
     """Run the image encoder once (SAM's ``set_image``).
 
     Parameters
@@ -486,6 +491,9 @@ def encode(image: np.ndarray, device: str | torch.device = "cpu",
     size : int
         The encoder's input side, a multiple of 16 (SAM's 1024; smaller is faster, with
         the quality cost the benchmark measures).
+    progress : callable, optional
+        ``progress(fraction, message)`` through the pass; may raise
+        :class:`patina.Cancelled`.
     """
     image = np.asarray(image)
     if image.ndim != 3 or image.shape[2] != 3:
@@ -504,7 +512,7 @@ def encode(image: np.ndarray, device: str | torch.device = "cpu",
     # One thread, as the network's work (network.one_thread): on 2 shared cores a second
     # one cost more in hand-offs than it gained.
     with torch.inference_mode(), one_thread(torch.device(device)):
-        features = model.image_encoder(x)
+        features = model.image_encoder(x, progress)
     return Embedding(features, size, (rh, rw), (h, w))
 
 

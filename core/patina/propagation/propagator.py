@@ -297,9 +297,14 @@ class Propagator:
         if self.encoder is None:
             return None
         if self._embedding is None:
-            rgb = self.image if self.image.shape[2] == 3 else np.repeat(self.image, 3, axis=2)
-            self._embedding = mobile_sam.encode(rgb, self.device, self.fusion.encoder_size)
+            self._encode(None)
         return self._embedding
+
+    def _encode(self, progress: Progress) -> None:
+        """The encoder's pass on this image (seconds on a CPU: reported as it goes)."""
+        rgb = self.image if self.image.shape[2] == 3 else np.repeat(self.image, 3, axis=2)
+        self._embedding = mobile_sam.encode(rgb, self.device, self.fusion.encoder_size,
+                                            progress)
 
     @embedding.setter
     def embedding(self, value: mobile_sam.Embedding) -> None:
@@ -329,6 +334,9 @@ class Propagator:
         # The encoder's masks join the data term and give GrabCut's start its labels.
         encoded = self.encoder is not None and options.encoder_weight > 0
         if encoded:
+            if self._embedding is None:  # the first fusion on this image pays the pass
+                self._encode(subrange(progress, 0.0, 0.5))
+                progress = subrange(progress, 0.5, 1.0)
             z = pool(z, self.encoder_maps(z), options.encoder_weight)
         if self._fusion is None or self._fused_with != made_with:
             # A predict() with nothing changed since the last one keeps its labels: the
