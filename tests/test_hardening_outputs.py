@@ -183,7 +183,7 @@ def test_sigint_mid_run_leaves_no_file(tmp_path, wall):
         import time
         from contextlib import contextmanager
         from patina import cli
-        from patina.commands import _common, stains
+        from patina.commands import _common
 
         # As in a terminal: a child of a background job starts with SIGINT ignored.
         signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -200,7 +200,7 @@ def test_sigint_mid_run_leaves_no_file(tmp_path, wall):
             progress.said = False
             yield progress
 
-        stains.progress_bar = announcing
+        _common.progress_bar = announcing  # the command imports it when it runs
         sys.exit(cli.main(sys.argv[1:]))
     """)
     big = tmp_path / "big.png"
