@@ -71,3 +71,41 @@ def test_each_package_docstring_lists_its_modules():
         if absent:
             missing[package] = absent
     assert missing == {}
+
+
+def _section(text: str, title: str) -> str:
+    start = text.index(f"\n## {title}\n")
+    end = text.find("\n## ", start + 1)
+    return text[start:end]
+
+
+def _input_words(item) -> list[str]:
+    """How a README host section must name a job's input (its host-side name)."""
+    if item.role == "scribbles":
+        return ["`scribbles`"]
+    if item.role == "region":
+        return ["selection"]
+    if item.role == "paths":
+        return [f"`{role}" for role in item.path_roles]
+    if item.role == "layers_by_prefix":
+        return [f"`{item.name}...`"]
+    if item.role in ("point_pair", "mask_layer"):
+        return [f"`{item.name}`"]
+    return []  # the image (the layer it runs on), a file an earlier job kept
+
+
+@pytest.mark.parametrize("title", ["GIMP 3", "Krita 5"])
+def test_readme_host_sections_name_every_job_with_its_inputs(title):
+    from patina import hosts
+
+    section = _section((ROOT / "README.md").read_text(encoding="utf-8"), title)
+    bullets = section.split("\n- ")
+    missing = {}
+    for job in hosts.JOBS.values():
+        name = f"**{job.label}...**"
+        mine = [b for b in bullets if name in b]
+        words = [w for item in job.inputs for w in _input_words(item)]
+        absent = [w for w in words if not any(w in b for b in mine)]
+        if not mine or absent:
+            missing[job.label] = absent or "no bullet"
+    assert missing == {}
