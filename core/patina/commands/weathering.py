@@ -289,7 +289,8 @@ def controls_overlay(roi: np.ndarray, least: tuple[float, float],
 
 
 def demo_panels(scene: dict, progress=None) -> list[Panel]:
-    """Weathered and deweathered, Bandeira-Walter's way and with details."""
+    """Weathered and deweathered, reflectance only (Bandeira and Walter's appearance map,
+    on this session's degrees) and with details."""
     from ..progress import subrange
     from ..samples import load_sample
     from ..weathering import WeatheringSession
@@ -304,7 +305,7 @@ def demo_panels(scene: dict, progress=None) -> list[Panel]:
         session = WeatheringSession(image, roi, scene["least"], scene["most"],
                                     geometric_details=details,
                                     progress=subrange(progress, i / 2, (i + 1) / 2))
-        label = "with details" if details else "Bandeira-Walter"
+        label = "with details" if details else "reflectance only (--no-details)"
         for mode, amount in scene["amounts"]:
             panels.append(Panel(f"{mode}: {scene['title']}, {amount:g}, {label}", image,
                                 controls, session.set_amount(amount, mode=mode),
@@ -340,7 +341,7 @@ def transfer_panels(progress=None) -> list[Panel]:
         session = WeatheringSession.transfer(
             target, roi, bark, BARK["roi"](bark.shape[:2]), BARK["least"], BARK["most"],
             geometric_details=details, progress=subrange(progress, i / 2, (i + 1) / 2))
-        label = "with details" if details else "Bandeira-Walter"
+        label = "with details" if details else "reflectance only (--no-details)"
         panels.append(Panel(f"weather-transfer: lichen from the bark onto concrete, {label}",
                             target, controls, session.set_amount(TRANSFER_AMOUNT),
                             "target region"))
