@@ -61,6 +61,8 @@ _LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 # Decoding peaks at the decoded integers plus their float32 copy: at most 4 channels of
 # 16 bits and 4 of float32.
 _DECODE_BYTES_PER_PIXEL = 4 * 2 + 4 * 4
+# cv2.utils.logging.LOG_LEVEL_SILENT (Debian's OpenCV has the level functions but not the names).
+_OPENCV_SILENT = 0
 
 PathLike = str | os.PathLike
 
@@ -231,10 +233,11 @@ def load_as(path: PathLike, name: str) -> np.ndarray:
             import cv2
 
             # OpenCV logs its own warning line for a damaged file (a truncated PNG) before
-            # returning None; Pillow below then gives the one message of Patina's.
-            logging = cv2.utils.logging
+            # returning None; Pillow below then gives the one message of Patina's. PyPI's
+            # builds keep the log level in cv2.utils.logging, Debian's at the top level.
+            logging = getattr(getattr(cv2, "utils", None), "logging", cv2)
             level = logging.getLogLevel()
-            logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+            logging.setLogLevel(_OPENCV_SILENT)
             try:
                 decoded = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
             finally:

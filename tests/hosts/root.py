@@ -13,6 +13,7 @@ commands in it. Two Pythons are set up, as on a user's machine:
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -83,9 +84,16 @@ class Root:
             shutil.rmtree(target / part, ignore_errors=True)
             shutil.copytree(REPO / part, target / part,
                             ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        # the probe job: the generic roles and outputs through the plug-ins (tests only)
-        shutil.copyfile(REPO / "tests" / "hosts" / "probe_job.py",
-                        target / "core" / "patina" / "hosts" / "methods" / "probe.py")
+        # the probe job: the generic roles and outputs through the plug-ins (tests only),
+        # one more module in the copy's explicit list of job modules
+        methods = target / "core" / "patina" / "hosts" / "methods"
+        shutil.copyfile(REPO / "tests" / "hosts" / "probe_job.py", methods / "probe.py")
+        listing = (methods / "__init__.py").read_text(encoding="utf-8")
+        modules = re.search(r"^MODULES = \((.*?)\)$", listing, re.M)
+        if modules is None:
+            raise RuntimeError("hosts/methods/__init__.py: no 'MODULES = (...)' line")
+        (methods / "__init__.py").write_text(
+            listing[:modules.end(1)] + ', "probe"' + listing[modules.end(1):], encoding="utf-8")
         # the synthetic lake of the reflection cases (tests/reflection_scenes.py)
         shutil.copyfile(REPO / "tests" / "reflection_scenes.py",
                         target / "tests" / "reflection_scenes.py")
