@@ -227,6 +227,34 @@ def test_interactive_run_shows_the_dialog_and_cancel_changes_nothing(gimp):
     assert cases.state(image) == before
 
 
+def test_the_dialog_starts_the_session_process(gimp, tmp_path, monkeypatch):
+    """Opening a dialog starts this GIMP's session process, which loads the methods while
+    the user sets the parameters (issue 22: the first run's time); Cancel leaves it."""
+    import socket
+
+    import gimp_cases as cases
+    from gi.repository import GimpUi
+
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))  # no session process yet
+    image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
+    procedure = gimp.get_pdb().lookup_procedure("patina-segment")
+    config = procedure.create_config()
+    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    GimpUi.ANSWER = False
+    try:
+        procedure.run(config)
+        sockets = list(tmp_path.glob("patina-*/gimp-*.sock"))
+        assert len(sockets) == 1
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as client:
+            client.connect(str(sockets[0]))  # it listens
+    finally:
+        GimpUi.ANSWER = True
+        for sock in tmp_path.glob("patina-*/*.sock"):
+            _end_bridge(sock)
+
+
 def test_a_switch_greys_the_parameters_it_leaves_unused(gimp):
     """Reflection Matte's dialog: the water colour follows "Estimate the water colour" and
     the wave filter size "Flat water" (each greyed while its switch is on)."""

@@ -234,6 +234,53 @@ def test_bridge_mode_reads_the_shapes_in_the_kept_bridge(bridge_mode):
     assert len(bridge_mode) == 1
 
 
+def test_prepare_starts_the_bridge_that_then_runs_the_job(bridge_mode):
+    """The menu's entries call prepare(): in bridge mode it starts the kept bridge (which
+    loads the methods while the user sets the parameters), and the job then runs in that
+    same process."""
+    adapter.prepare()
+    assert bridge_mode == [[sys.executable, "-m", "patina.hosts.server", "--serve"]]
+    doc, photo = stains_doc()
+    adapter.run("water_stains", doc, node=photo, water_amount=20.0, seed=1)
+    assert len(bridge_mode) == 1
+
+
+def test_prepare_in_process_loads_the_methods_once(monkeypatch):
+    from patina.hosts import run
+
+    calls = []
+    monkeypatch.setattr(run, "warm", lambda: calls.append("warm"))
+    monkeypatch.setattr(adapter, "_WARM_UP", [])
+    adapter.prepare()
+    adapter.prepare()
+    (thread,) = adapter._WARM_UP
+    thread.join(60)
+    assert calls == ["warm"]
+
+
+def test_warm_loads_the_methods_in_a_fresh_process():
+    import subprocess
+
+    code = ("import sys; from patina.hosts.run import warm; warm(); "
+            "print(all(m in sys.modules for m in ('torch', 'patina.propagation', "
+            "'patina.stains', 'patina.weathering', 'patina.reflection')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.stdout.strip() == "True", out.stderr
+
+
+def test_warm_up_failure_is_one_line_on_stderr(monkeypatch, capsys):
+    from patina.hosts import run
+
+    def broken():
+        raise ImportError("no torch here")
+
+    monkeypatch.setattr(run, "warm", broken)
+    run.warm_in_background().join(10)
+    assert capsys.readouterr().err == ("patina: loading the methods failed: ImportError: "
+                                       "no torch here\n")
+
+
 def weathering_doc():
     """The gear sample's 40 x 28 crop, a selection and a vector layer 'weathering'."""
     doc, photo = make_doc(strokes=False)

@@ -193,6 +193,19 @@ class Bridge:
                 return event, message
         return "gone", ""
 
+    def start(self) -> None:
+        """Start the bridge process now if it is not running, without a job: a plug-in calls
+        it as its dialog opens, so that the process has loaded the methods (it does so as
+        soon as it listens) by the time the user presses OK.
+
+        Raises
+        ------
+        JobError
+            The bridge could not start.
+        """
+        self._open()
+        self._release()
+
     def run(self, request: Request,
             progress: Callable[[float, str], None] | None = None) -> Result:
         """Run ``request`` in the bridge (started, or started again, when needed).

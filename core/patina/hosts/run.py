@@ -27,6 +27,8 @@ A runner is ``runner(inputs, params, session, progress) -> {output key: value}``
 from __future__ import annotations
 
 import hashlib
+import sys
+import threading
 from collections import OrderedDict
 from collections.abc import Mapping
 
@@ -41,12 +43,50 @@ from .protocol import JobCancelled, JobError, Raster, Request, Result
 from .roles import ROLES, check_params
 
 __all__ = ["MAX_SESSIONS", "clear_sessions", "fingerprint", "from_array", "pack_file",
-           "run_job", "session", "svg_strokes", "to_array", "unpack_file", "within_region"]
+           "run_job", "session", "svg_strokes", "to_array", "unpack_file", "warm",
+           "warm_in_background", "within_region"]
 
 _DTYPES = {"<f4": np.float32, "<f8": np.float64, "|u1": np.uint8, "<u2": np.uint16}
 #: Sessions kept at once (least recently used dropped first): each may hold a model.
 MAX_SESSIONS = 4
 _SESSIONS: OrderedDict[tuple[str, str], dict] = OrderedDict()
+
+
+#: The core's method packages, which the jobs' runners import when they first run.
+_METHODS = ("patina.propagation", "patina.reflection", "patina.stains", "patina.weathering")
+
+
+def warm() -> None:
+    """Load what a first job would otherwise wait for: the methods' packages (torch with
+    edit propagation, 2-3 s on two cores) and the learned encoder's weights when installed.
+
+    A session process (:mod:`patina.hosts.server`) calls it in a thread as soon as it
+    listens, and the plug-ins start their session process as their dialog opens, so that
+    the user's first run finds the methods loaded.
+    """
+    import importlib
+
+    for name in _METHODS:
+        importlib.import_module(name)
+    from ..propagation import mobile_sam
+
+    if mobile_sam.available():
+        mobile_sam.load("cpu")
+
+
+def warm_in_background() -> threading.Thread:
+    """:func:`warm` in a daemon thread, started; returns it. A failure prints one line on
+    stderr (the first job's import then fails again, with the job's message)."""
+    def load() -> None:
+        try:
+            warm()
+        except Exception as err:
+            print(f"patina: loading the methods failed: {type(err).__name__}: {err}",
+                  file=sys.stderr, flush=True)
+
+    thread = threading.Thread(target=load, name="patina-warm-up", daemon=True)
+    thread.start()
+    return thread
 
 
 def to_array(raster: Raster) -> np.ndarray:

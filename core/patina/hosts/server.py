@@ -8,7 +8,8 @@
     python -m patina.hosts.server check                       # this Python, Patina's version
 
 ``--serve`` is what the plug-ins start, once per host session: it runs one job
-per ``run FOLDER`` line on stdin, each answered as ``run`` answers, keeps the
+per ``run FOLDER`` line on stdin, each answered as ``run`` answers, loads the
+methods in a thread from the start (:func:`patina.hosts.run.warm`), keeps the
 jobs' sessions (:mod:`patina.hosts.run`) between them, stops the job in
 progress on a ``cancel`` line and exits when stdin closes. A ``paths FOLDER``
 line turns the SVG texts in ``FOLDER/paths.json`` into strokes in
@@ -53,7 +54,7 @@ from .. import __version__
 from ..errors import Cancelled
 from . import JobCancelled, JobError, load_request, progress_line, run_job, save_result
 from .remote import PATHS_FILE, STROKES_FILE
-from .run import svg_strokes
+from .run import svg_strokes, warm_in_background
 
 __all__ = ["detached", "main", "paths_folder", "run_folder", "serve", "serve_socket"]
 
@@ -274,6 +275,14 @@ def detached(serve: Callable[[], int], path: Path, poll: float = 0.05) -> int:
         time.sleep(poll)
 
 
+def _warming(serving: Callable[[], int]) -> int:
+    """``serving()`` while a thread loads the methods (:func:`patina.hosts.run.warm`): the
+    host's first job, which comes seconds later, then finds them loaded (a job that comes
+    sooner waits on the same imports)."""
+    warm_in_background()
+    return serving()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m patina.hosts.server", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -294,9 +303,11 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("check", help="print this Python and Patina's version as JSON")
     args = parser.parse_args(argv)
     if args.serve and args.socket and args.detach:
-        return detached(lambda: serve_socket(args.socket, args.parent), Path(args.socket))
+        return detached(lambda: _warming(lambda: serve_socket(args.socket, args.parent)),
+                        Path(args.socket))
     if args.serve:
-        return serve_socket(args.socket, args.parent) if args.socket else serve()
+        return _warming(lambda: serve_socket(args.socket, args.parent) if args.socket
+                        else serve())
     if args.command is None:
         parser.error("a command (run, check) or --serve is required")
     if args.command == "check":

@@ -97,6 +97,19 @@ def _session_bridge():
                         socket=hosts.session_socket("gimp", gimp, python, version))
 
 
+def _start_session():
+    """Start this GIMP's session process now, if it is not running (the first run then
+    finds the methods loaded); an install that cannot start one says so after OK."""
+    try:
+        bridge = _session_bridge()
+        try:
+            bridge.start()
+        finally:
+            bridge.close()  # hangs up; the session process stays
+    except hosts.JobError:
+        pass  # run() meets the same error and reports it as the job's
+
+
 def _init_gegl():
     """Initialise GEGL, without its operation modules.
 
@@ -383,6 +396,7 @@ class Patina(Gimp.PlugIn):
             from gi.repository import GimpUi  # GTK: only for the dialog, not for scripts
 
             GimpUi.init(procedure.get_name())
+            _start_session()  # it loads the methods while the user sets the parameters
             dialog = GimpUi.ProcedureDialog.new(procedure, config, f"Patina: {job.label}")
             dialog.fill(None)
             for param in job.params:  # greyed while its switch makes it unused

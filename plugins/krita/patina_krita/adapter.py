@@ -222,6 +222,24 @@ def svg_strokes(svgs: list[str]) -> list[list[tuple[list, list, bool]]]:
     return _bridge().paths(svgs)
 
 
+def prepare() -> None:
+    """Start loading the methods before the first run (the Patina menu's entries call it):
+    in bridge mode the kept bridge process starts, and loads them itself; in-process, a
+    thread here loads them, once per Krita session."""
+    if run_job is None:
+        try:
+            _bridge().start()
+        except hosts.JobError:
+            pass  # run() meets the same error and reports it as the job's
+    elif not _WARM_UP:
+        from patina.hosts.run import warm_in_background
+
+        _WARM_UP.append(warm_in_background())
+
+
+_WARM_UP: list = []  # the in-process warm-up's thread, once started
+
+
 def _bridge():
     """The kept ``python -m patina.hosts.server --serve`` of the Python the config names."""
     config = hosts.read_config(HERE)

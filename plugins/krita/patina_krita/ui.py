@@ -28,7 +28,7 @@ from PyQt5.QtWidgets import (
     QWidget,
 )
 
-from .adapter import hosts, mode, run
+from .adapter import hosts, mode, prepare, run
 
 DOCKER_ID = "patina_docker"
 MENU_ID = "patina"
@@ -159,8 +159,10 @@ class PatinaDocker(DockWidget):
         return hosts.get_job(self.jobs.currentData())
 
     def choose(self, name: str) -> None:
-        """Show the job ``name`` (what the Patina menu's actions do)."""
+        """Show the job ``name`` (what the Patina menu's actions do), and start loading the
+        methods while the user sets its parameters."""
         self.jobs.setCurrentIndex(self.jobs.findData(name))
+        prepare()
         self.show()
         self.raise_()
 
