@@ -52,6 +52,8 @@ def _scene(size: tuple[int, int]):
 _COLUMNS = ["mode, session process", "edit", "run s", "run / first", "core fresh fit s",
             "agreement"]
 _TARGET = "Target: run / first <= 0.40 after an edit, agreement >= 0.95."
+#: A user's time in the dialog before OK, for the session process started as it opens.
+DIALOG_SECONDS = 5.0
 
 
 def core(size: tuple[int, int], method: str) -> None:
@@ -72,11 +74,20 @@ def core(size: tuple[int, int], method: str) -> None:
                        document=document)
 
     bridge = Bridge(sys.executable, patina.__version__)
-    runners = {"in-process (run_job)": run_job, "bridge (--serve, pipes)": bridge.run}
+    # A plug-in starts its session process as its dialog opens (Bridge.start): the process
+    # loads the methods while the user sets the parameters, here DIALOG_SECONDS.
+    early = Bridge(sys.executable, patina.__version__)
+    runners = {"in-process (run_job)": (run_job, ("new", "running")),
+               "bridge (--serve, pipes)": (bridge.run, ("new", "running")),
+               f"bridge started {DIALOG_SECONDS:g} s before, as a dialog opens":
+                   (early.run, ("new",))}
     rows = []
     try:
-        for mode, run in runners.items():
-            for attempt, label in enumerate(("new", "running")):
+        for mode, (run, labels) in runners.items():
+            if run == early.run:
+                early.start()
+                time.sleep(DIALOG_SECONDS)
+            for attempt, label in enumerate(labels):
                 clear_sessions()
                 document = f"{mode}-{attempt}"
                 for edit, scribbles in zip(("first", "added", "removed"), runs, strict=True):
@@ -95,6 +106,7 @@ def core(size: tuple[int, int], method: str) -> None:
                                  fresh_seconds, float(np.mean(got == fresh.labels))))
     finally:
         bridge.close()
+        early.close()
     print_table(f"Without GIMP: Segment ({method}, {size[0]} x {size[1]}, 20 strokes), then "
                 "again after one added and after one erased stroke", _COLUMNS, rows,
                 note="'new': the first job of this process (in-process: this Python already "
