@@ -10,6 +10,7 @@ probe job in the core and run there only.
 
 from __future__ import annotations
 
+import html
 import importlib.util
 import json
 import os
@@ -143,6 +144,22 @@ def test_one_procedure_per_job_with_its_parameters(gimp):
             if param.kind == "color":
                 value = list(np.frombuffer(value.get_bytes(_format("R'G'B' double")).get_data()))
             assert value == pytest.approx(param.default), (job.name, param.name)
+
+
+def test_help_opens_patinas_page_of_each_filter(gimp):
+    """The dialogs' Help button (issue 22): the plug-in's help domain maps each procedure's
+    help id to a page of that job, with its inputs and every parameter's label."""
+    import xml.etree.ElementTree as ET
+
+    folder = Path(gimp.HELP_DOMAINS["patina"])
+    mapping = {item.get("id"): item.get("ref")
+               for item in ET.parse(folder / "en" / "gimp-help.xml").getroot()}
+    for job in JOBS.values():
+        help_id = gimp.get_pdb().procedures[procedure_name(job)].documentation[2]
+        page = (folder / "en" / mapping[help_id]).read_text(encoding="utf-8")
+        assert f"<h1>{html.escape(job.label)}</h1>" in page
+        for text in [p.label for p in job.params] + [i.help for i in job.inputs]:
+            assert html.escape(text) in page, (job.name, text)
 
 
 def test_gegl_starts_without_its_operation_modules(gimp, monkeypatch):

@@ -25,7 +25,10 @@ def test_install_lays_out_the_plugin_as_gimp_requires(tmp_path):
     assert script.read_text().startswith("#!/usr/bin/env python3\n")
     assert read_config(folder)["python"] == sys.executable
     assert sorted(p.name for p in (folder / "patina_hosts").glob("*.py")) == \
-        ["__init__.py", "jobs.py", "naming.py", "protocol.py", "remote.py", "roles.py"]
+        ["__init__.py", "help.py", "jobs.py", "naming.py", "protocol.py", "remote.py",
+         "roles.py"]
+    # the Help button's pages, one per job (patina.hosts.help)
+    assert (folder / "help" / "en" / "water_stains.html").is_file()
     # installing again replaces the folder
     (folder / "stale.txt").write_text("x")
     gimp.install(tmp_path, sys.executable)

@@ -40,7 +40,10 @@ def test_install_lays_out_the_plugin_as_krita_requires(tmp_path):
     assert (tmp_path / "krita" / "actions" / "patina_krita.action").is_file()
     assert read_config(folder)["python"] == sys.executable
     assert sorted(p.name for p in (folder / "patina_hosts").glob("*.py")) == \
-        ["__init__.py", "jobs.py", "naming.py", "protocol.py", "remote.py", "roles.py"]
+        ["__init__.py", "help.py", "jobs.py", "naming.py", "protocol.py", "remote.py",
+         "roles.py"]
+    # the Help button's pages, one per job (patina.hosts.help)
+    assert (folder / "help" / "en" / "water_stains.html").is_file()
     assert (folder / "patina_hosts" / "jobs.json").is_file()
     assert kritarc.read_text() == "[python]\nenable_patina_krita=true\n"
     (folder / "stale.txt").write_text("x")

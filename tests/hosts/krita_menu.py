@@ -4,7 +4,8 @@
 window exists this module takes the Tools menu of the window's menu bar, its
 Patina submenu and a job's entry and triggers it as a click would; then it opens
 a second window and does the same there. It records, for each, the job the
-window's Patina docker then shows, whether the docker is visible, its status line, and every
+window's Patina docker then shows, whether the docker is visible, its status line, the page its
+Help button opens, and every
 exception that reached Python's excepthook (what Krita shows as "Script error"),
 in the JSON file ``PATINA_KRITA_MENU`` names, and quits.
 """
@@ -15,7 +16,8 @@ import sys
 import traceback
 
 from krita import Krita
-from PyQt5.QtCore import QTimer
+from PyQt5.QtCore import QObject, QTimer, QUrl, pyqtSlot
+from PyQt5.QtGui import QDesktopServices
 from PyQt5.QtWidgets import QApplication, QCheckBox, QWidget
 
 #: The entries to click, by the job they open.
@@ -24,6 +26,25 @@ CLICKS = ("segment", "reflection_matte", "water_stains")
 
 def _submenu(actions, name):
     return next(a for a in actions if a.objectName() == name).menu()
+
+
+class _Opened(QObject):
+    """A URL handler that keeps the paths it is asked to open."""
+
+    def __init__(self):
+        super().__init__()
+        self.paths = []
+
+    @pyqtSlot(QUrl)
+    def open(self, url):
+        self.paths.append(url.toLocalFile())
+
+
+def _title(path):
+    """The <h1> of a help page."""
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    return text.split("<h1>", 1)[1].split("</h1>", 1)[0] if "<h1>" in text else None
 
 
 def click(window, job):
@@ -55,6 +76,13 @@ def click(window, job):
     def disabled():
         return [docker.form.labelForField(w).text() for w in fields if not w.isEnabled()]
 
+    handler = _Opened()  # what Help asks the desktop to open (instead of a browser)
+    QDesktopServices.setUrlHandler("file", handler, "open")
+    try:
+        docker.help_button.click()
+    finally:
+        QDesktopServices.unsetUrlHandler("file")
+    opened = handler.paths
     switches = [w for w in fields if isinstance(w, QCheckBox)]
     greyed = [disabled()]
     for switch in switches:  # each switch flipped, then back
@@ -62,7 +90,8 @@ def click(window, job):
         greyed.append(disabled())
         switch.toggle()
     return {"job": job, "label": entry.text(), "shown": docker.jobs.currentData(),
-            "greyed": greyed,
+            "greyed": greyed, "help": opened,
+            "help_title": _title(opened[0]) if opened else None,
             "visible": docker.isVisible(), "status": docker.status.text(),
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,

@@ -136,3 +136,44 @@ def test_a_dialog_with_switches_opens(root):
         display.key(dialog, "Escape")
     log = root.host_path(GIMP_LOG).read_text(errors="replace")
     assert "Traceback" not in log, log[-4000:]
+
+
+RECORDER = "/tmp/patina-open-url"
+OPENED = "/tmp/patina-opened-url"
+
+
+def test_help_opens_patinas_page_of_the_filter(root):
+    """F1 in Segment's dialog opens Patina's page of Segment (the plug-in's help domain),
+    not "The GIMP user manual is not installed": GIMP's help system hands the page to the
+    desktop's browser, here a recorder set as the default for HTML."""
+    recorder = root.host_path(RECORDER)
+    recorder.write_text(f"#!/bin/sh\necho \"$1\" > {OPENED}\n")
+    recorder.chmod(0o755)
+    apps = root.host_path("/root/.local/share/applications")
+    apps.mkdir(parents=True, exist_ok=True)
+    (apps / "patina-recorder.desktop").write_text(
+        "[Desktop Entry]\nType=Application\nName=Recorder\n"
+        f"Exec={RECORDER} %u\nMimeType=text/html;x-scheme-handler/file;\n")
+    mimeapps = root.host_path("/root/.config/mimeapps.list")
+    mimeapps.parent.mkdir(parents=True, exist_ok=True)
+    mimeapps.write_text("[Default Applications]\ntext/html=patina-recorder.desktop\n"
+                        "x-scheme-handler/file=patina-recorder.desktop\n")
+    opened = root.host_path(OPENED)
+    opened.unlink(missing_ok=True)
+    ready = "/tmp/patina-ui-ready"
+    code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', 'patina-segment')"
+    try:
+        with gimp_ui(root, code, ready, gimprc="(help-browser web-browser)\n") as display:
+            dialog = display.window("Patina: Segment by Scribbles", timeout=90)
+            display.key(dialog, "F1")
+            found = poll(opened.exists, 60)
+            display.key(dialog, "Escape")
+    finally:
+        for path in (recorder, apps / "patina-recorder.desktop", mimeapps):
+            path.unlink(missing_ok=True)
+    log = root.host_path(GIMP_LOG).read_text(errors="replace")
+    assert found, log[-4000:]
+    url = opened.read_text().strip()
+    assert url.endswith("/patina-gimp/help/en/segment.html"), url
+    page = root.host_path(url.removeprefix("file://")).read_text(encoding="utf-8")
+    assert "<h1>Segment by Scribbles</h1>" in page

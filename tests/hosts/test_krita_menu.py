@@ -11,6 +11,8 @@ from krita_host import install, run_krita
 from PIL import Image
 from root import Root, build
 
+from patina.hosts import JOBS
+
 PHOTO = "/tmp/patina-menu-photo.png"
 CLICKS = ("segment", "reflection_matte", "water_stains")
 
@@ -48,6 +50,10 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
         assert clicked["window"][1] <= clicked["screen"][1], clicked
         assert clicked["run_bottom"] < clicked["screen"][1], clicked
         assert clicked["squashed"] == [], clicked
+        # Help opens Patina's own page of the job (issue 22 point 5).
+        assert [p.rsplit("/", 3)[-3:] for p in clicked["help"]] == [
+            ["help", "en", f"{clicked['job']}.html"]], clicked
+        assert clicked["help_title"] == JOBS[clicked["job"]].label, clicked
     # A switch greys the field it leaves unused: the water colour while it is estimated,
     # the wave filter size for flat water (Reflection Matte's two switches flipped in turn).
     matte = [c for c in report["windows"] if c["job"] == "reflection_matte"]

@@ -160,18 +160,18 @@ def _changed(before: np.ndarray, after: np.ndarray) -> np.ndarray:
 
 
 @contextmanager
-def gimp_ui(root: Root, code: str, ready: str, timeout: float = 180):
+def gimp_ui(root: Root, code: str, ready: str, timeout: float = 180, gimprc: str = ""):
     """Start Xvfb and ``gimp`` running batch ``code``; yield once ``ready`` exists in the root
     and the image window is shown and drawn.
 
     Yields the :class:`Display`. GIMP and Xvfb (and whatever they started: each runs in its
-    own process group) are stopped on exit.
+    own process group) are stopped on exit. ``gimprc`` adds lines to GIMP's preferences.
     """
     flag = root.host_path(ready)
     flag.unlink(missing_ok=True)
-    gimprc = root.host_path(f"{GIMP_CONFIG}/gimprc")
-    gimprc.parent.mkdir(parents=True, exist_ok=True)
-    gimprc.write_text("(show-welcome-dialog no)\n")
+    rc = root.host_path(f"{GIMP_CONFIG}/gimprc")
+    rc.parent.mkdir(parents=True, exist_ok=True)
+    rc.write_text("(show-welcome-dialog no)\n" + gimprc)
     display = Display(root)
     xvfb = _spawn(root, "/tmp/patina-xvfb.log", "Xvfb", DISPLAY, "-screen", "0", "1280x800x24",
                   "-nolisten", "tcp")

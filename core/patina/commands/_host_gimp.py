@@ -15,7 +15,7 @@ import stat
 from pathlib import Path
 
 from .. import __version__
-from ..hosts import read_config, write_config
+from ..hosts import HELP_FOLDER, JOBS, read_config, write_config, write_help
 from ..hosts.protocol import JobError
 from ._plugins import PluginHost, plugin_source, python_ok, register, vendor_hosts
 
@@ -43,6 +43,7 @@ def install(plugins: Path, python: str) -> Path:
     shutil.copyfile(source / f"{PLUGIN_NAME}.py", script)
     script.chmod(script.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
     vendor_hosts(target)
+    write_help(target / HELP_FOLDER, JOBS.values())  # the Help buttons' pages
     write_config(target, python, __version__)
     return target
 

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from .. import __version__
-from ..hosts import CONFIG_NAME, read_config, write_config
+from ..hosts import CONFIG_NAME, HELP_FOLDER, JOBS, read_config, write_config, write_help
 from ..hosts.protocol import JobError
 from ._plugins import VENDORED, PluginHost, plugin_source, python_ok, register, vendor_hosts
 
@@ -97,6 +97,7 @@ def install(pykrita: Path, python: str, kritarc: Path | None = None) -> Path:
     actions.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(source / f"{PLUGIN_NAME}.action", actions / f"{PLUGIN_NAME}.action")
     vendor_hosts(target)
+    write_help(target / HELP_FOLDER, JOBS.values())  # the Help buttons' pages
     write_config(target, python, __version__)
     enable_in_kritarc(kritarc or kritarc_path())
     return target

@@ -14,8 +14,9 @@
   plug-in whose host Python has none.
 - :mod:`.run`: running a job with the core in this Python (:func:`run_job`),
   sessions kept per document; :mod:`.files`: the bytes of a ``file`` output.
+- :mod:`.help`: the jobs' help pages, which the plug-ins' Help buttons open.
 
-:mod:`.jobs`, :mod:`.roles`, :mod:`.protocol`, :mod:`.remote` and this module are
+:mod:`.jobs`, :mod:`.roles`, :mod:`.protocol`, :mod:`.remote`, :mod:`.help` and this module are
 standard-library only and import nothing outside this package but
 :mod:`patina.naming` (the naming rules the core's SVG reader shares): ``patina
 install-plugin`` copies them, with that module, next to a plug-in whose host Python has no numpy,
@@ -77,6 +78,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from .help import HELP_FOLDER, help_page, write_help
 from .jobs import (
     BLEND_MODES,
     COMPOSITE_SPACES,
@@ -133,7 +135,7 @@ from .roles import (
 
 #: The modules a plug-in needs without the core (what ``install-plugin`` copies), and
 #: :mod:`patina.naming`, copied into the same folder (:mod:`.roles` imports it there).
-STDLIB_MODULES = ("__init__", "jobs", "protocol", "remote", "roles")
+STDLIB_MODULES = ("__init__", "help", "jobs", "protocol", "remote", "roles")
 SHARED_MODULES = ("naming",)
 #: The job table next to a plug-in's copy of this package.
 JOBS_FILE = "jobs.json"
@@ -157,6 +159,7 @@ __all__ = [
     "BLEND_MODES",
     "COMPOSITE_SPACES",
     "CONFIG_NAME",
+    "HELP_FOLDER",
     "JOBS",
     "JOBS_FILE",
     "PATH_ROLES",
@@ -183,6 +186,7 @@ __all__ = [
     "collect",
     "dump_jobs",
     "get_job",
+    "help_page",
     "is_named",
     "load_jobs",
     "load_request",
@@ -202,6 +206,7 @@ __all__ = [
     "save_result",
     "session_socket",
     "write_config",
+    "write_help",
     "write_npy",
 ]
 

@@ -33,10 +33,11 @@ gi.require_version("Gimp", "3.0")
 gi.require_version("GimpUi", "3.0")
 gi.require_version("Gegl", "0.4")
 gi.require_version("Babl", "0.1")
-from gi.repository import Babl, Gegl, Gimp, GLib, GObject  # noqa: E402
+from gi.repository import Babl, Gegl, Gimp, Gio, GLib, GObject  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MENU = "<Image>/Filters/Patina"
+HELP_DOMAIN = "patina"  # the plug-in's help domain (GIMP's own manual is "gimp-help")
 # babl colour models by channel count: colours are sRGB-encoded (primed); one channel is a
 # mask (the selection), which is coverage, not light: linear "Y".
 MODELS = {1: "Y", 3: "R'G'B'", 4: "R'G'B'A"}
@@ -370,6 +371,10 @@ def _failure(procedure, status, message):
 
 class Patina(Gimp.PlugIn):
     def do_query_procedures(self):
+        # The dialogs' Help button: each procedure's help id (its name) maps to its page in
+        # the pages install-plugin wrote next to this file (patina.hosts.help).
+        self.set_help_domain(HELP_DOMAIN, Gio.File.new_for_path(
+            os.path.join(HERE, hosts.HELP_FOLDER)))
         return [hosts.procedure_name(job) for job in hosts.JOBS.values()]
 
     def do_set_i18n(self, name):

@@ -7,7 +7,8 @@ in the menu and the docker shows its parameters without a change here.
 from __future__ import annotations
 
 from krita import DockWidget, Extension, Krita
-from PyQt5.QtGui import QColor
+from PyQt5.QtCore import QUrl
+from PyQt5.QtGui import QColor, QDesktopServices
 from PyQt5.QtWidgets import (
     QApplication,
     QCheckBox,
@@ -28,7 +29,7 @@ from PyQt5.QtWidgets import (
     QWidget,
 )
 
-from .adapter import hosts, mode, prepare, run
+from .adapter import HERE, hosts, mode, prepare, run
 
 DOCKER_ID = "patina_docker"
 MENU_ID = "patina"
@@ -143,8 +144,12 @@ class PatinaDocker(DockWidget):
         self.cancel_button = QPushButton("Cancel")
         self.cancel_button.setEnabled(False)
         self.cancel_button.clicked.connect(self.cancel)
+        self.help_button = QPushButton("Help")
+        self.help_button.setToolTip("Open this job's page of Patina's help")
+        self.help_button.clicked.connect(self.open_help)
         buttons.addWidget(self.run_button)
         buttons.addWidget(self.cancel_button)
+        buttons.addWidget(self.help_button)
         layout.addLayout(buttons)
         self.status = QLabel()
         self.status.setWordWrap(True)
@@ -184,6 +189,11 @@ class PatinaDocker(DockWidget):
                 switch, widget = widgets[param.unless], widgets[param.name]
                 widget.setEnabled(not switch.isChecked())
                 switch.toggled.connect(lambda on, w=widget: w.setEnabled(not on))
+
+    def open_help(self) -> None:
+        """The job's page (:mod:`patina.hosts.help`, written by install-plugin) in the
+        desktop's browser."""
+        QDesktopServices.openUrl(QUrl.fromLocalFile(str(hosts.help_page(HERE, self.job()))))
 
     def values(self) -> dict:
         """The parameters as the fields show them."""

@@ -697,6 +697,15 @@ class PlugIn:
         super().__init_subclass__(**kwargs)
         cls.__gtype__ = cls
 
+    def set_help_domain(self, domain_name: str, domain_uri) -> None:
+        # gimp_plug_in_set_help_domain: the help ids of this plug-in's procedures are
+        # looked up in DOMAIN_URI/LOCALE/gimp-help.xml.
+        HELP_DOMAINS[domain_name] = domain_uri.get_path()
+
+
+#: Help domain name -> folder, as plug-ins registered them.
+HELP_DOMAINS: dict[str, str] = {}
+
 
 class PDB:
     def __init__(self):
