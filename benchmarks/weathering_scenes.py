@@ -10,17 +10,20 @@ growth, colours, relief, halo, banding, deweathering.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
-from scipy import ndimage
+from scipy import ndimage, special
 
 from patina.commands.weathering import paste_shaded, rough_spot
 from patina.image import load, rgb_to_lab
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
+# The shared data folder: PATINA_DATA (as the data tests take it), else beside the checkout.
+DATA = Path(os.environ.get("PATINA_DATA") or Path(__file__).resolve().parents[1] / ".." / "shared"
+            / "data")
 
 
 @dataclass
@@ -66,16 +69,19 @@ def typical_pixel(image: np.ndarray, allowed: np.ndarray) -> tuple[int, int]:
     return int(x), int(y)
 
 
-def _pasted(title, clean, texture, centre, radius, seed, licence, tuned=True):
+def _pasted(title, clean, texture, centre, radius, seed, licence, tuned=True, typical=False):
+    """A composite scene; ``typical``: the most-weathered pick is the paste's most typical
+    pixel (where a user picks the stain) instead of its centre."""
     alpha = rough_spot(clean.shape[:2], centre, radius, seed)
     roi = np.zeros(clean.shape[:2], np.float32)
     roi[4:-4, 4:-4] = 1
     yy, xx = np.mgrid[: clean.shape[0], : clean.shape[1]]
     far = (np.hypot(xx - centre[0], yy - centre[1]) > 2 * radius) & (roi > 0)
     far &= ndimage.binary_erosion(roi > 0, iterations=8)
-    return Scene(title, paste_shaded(clean, texture, alpha, centre), roi,
-                 typical_pixel(clean, far), (int(centre[0]), int(centre[1])), alpha,
-                 licence, tuned)
+    image = paste_shaded(clean, texture, alpha, centre)
+    most = typical_pixel(image, ndimage.binary_erosion(alpha > 0.98, iterations=3)) \
+        if typical else (int(centre[0]), int(centre[1]))
+    return Scene(title, image, roi, typical_pixel(clean, far), most, alpha, licence, tuned)
 
 
 def painted_metal(size: tuple[int, int] = (360, 480)) -> np.ndarray:
@@ -84,6 +90,31 @@ def painted_metal(size: tuple[int, int] = (360, 480)) -> np.ndarray:
     yy, xx = np.mgrid[:height, :width].astype(np.float32)
     light = 0.7 + 0.3 * np.cos((xx / width - 0.3) * 2.2) * (1 - 0.25 * yy / height)
     return np.clip(np.array([0.32, 0.45, 0.62], np.float32) * light[:, :, None], 0, 1)
+
+
+def sun_and_shadow(image: np.ndarray, edge: float, face: tuple[int, int]) -> np.ndarray:
+    """``image`` under a cast shadow and a sunlit face (the failures of issue 21's held-out
+    cement and deck, on a surface whose truth is known).
+
+    The shadow covers the pixels left of the line x = edge + 0.6 y, at 0.45 of the light,
+    with a 2-pixel penumbra; the face, the columns ``face`` (x0, x1), is at 1.35 of it.
+    """
+    height, width = image.shape[:2]
+    yy, xx = np.mgrid[:height, :width].astype(np.float32)
+    lit = special.expit((xx - edge - 0.6 * yy) / 2.0)
+    light = 0.45 + 0.55 * lit
+    light[:, face[0]:face[1]] *= 1.35
+    return np.clip(image * light[:, :, None], 0, 1).astype(np.float32)
+
+
+def dark_gaps(image: np.ndarray, spacing: int, width: int) -> np.ndarray:
+    """``image`` as boards: a dark gap (0.2 of the light, bluish as a gap's sky-lit depth)
+    ``width`` pixels wide every ``spacing`` rows (the held-out deck's failure: gaps that
+    connect the grime to the whole surface)."""
+    rows = (np.arange(image.shape[0]) % spacing < width).astype(np.float32)
+    depth = ndimage.gaussian_filter1d(rows, 1.0)[:, None, None]
+    gap = np.array([0.15, 0.18, 0.3], np.float32)
+    return np.clip(image * (1 - depth) + image * gap * depth, 0, 1).astype(np.float32)
 
 
 def _stained_concrete() -> Scene:
@@ -108,7 +139,10 @@ def scenes() -> list[Scene]:
 
     ``tuned``: the issue's two scenes (and the suite's synthetic plate) were
     looked at while choosing the method's constants, and concrete + moss and
-    plaster + mud while choosing the test for stages; the others are held out.
+    plaster + mud while choosing the test for stages; the last three were made
+    to reproduce the held-out scenes' failures (a cast shadow and a sunlit face,
+    dark joints through the spot, a dark clean material) and tuned on; the
+    others are held out.
     """
     rust = _texture("textures/gimp/gimp-data-extras_rust.png")
     moss = _photo("photos/weathered/OneStandsOut_2560x1600.jpg", 0.3, (40, 40, 280, 280))
@@ -122,6 +156,11 @@ def scenes() -> list[Scene]:
     slate = np.tile(_texture("textures/gimp/gimp-data_Stone_slate.png"), (2, 3, 1))
     wall = _texture("textures/krita/Rough_Wall_With_Impasto.png", 0.6)
     metal = np.tile(_texture("textures/gimp/gimp-data-extras_worn_metal_chex.png"), (2, 3, 1))
+    cracked = sun_and_shadow(np.tile(_texture("textures/gimp/gimp-data_Stone_cracked.png"),
+                                     (2, 3, 1)), 120, (330, 400))
+    boards = dark_gaps(np.tile(_texture("textures/gimp/gimp-data_Stone_ground1.png", 1.5),
+                               (2, 3, 1)), 48, 5)
+    granite = np.tile(_texture("textures/gimp/gimp-data-extras_granite2.png"), (3, 4, 1))
     gpl = "GPL (gimp-data-extras)"
     return [
         _pasted("paint + rust (issue)", painted_metal(), rust, (300, 170), 50, 1,
@@ -140,6 +179,13 @@ def scenes() -> list[Scene]:
                 "GPL/LGPL (krita-data) + " + gpl),
         _pasted("worn metal + rust", metal, rust, (250, 130), 45, 8, gpl, tuned=False),
         _stained_concrete(),
+        # Tuning scenes for the held-out failures: shadow and sun, dark joints, dark stone.
+        _pasted("cracked stone + grime, shadow and sun", cracked, dirt, (250, 150), 45, 9,
+                "GPL (gimp-data) + " + gpl, typical=True),
+        _pasted("sandy boards + grime over dark gaps", boards, dirt, (200, 140), 45, 10,
+                "GPL (gimp-data) + " + gpl, typical=True),
+        _pasted("dark granite + rust", granite, rust, (250, 150), 45, 11, gpl,
+                typical=True),
     ]
 
 

@@ -89,10 +89,11 @@ def test_the_degree_is_the_material_not_the_shading(scene, results):
     # Bandeira and Walter's projection reads the grooves as part-way to rust (the failure).
     lab = rgb_to_lab(image)
     region = roi > 0
-    colours = [sample_color(lab, sample_pixels(pick, region, "pick")) for pick in (LEAST, MOST)]
+    picks = [sample_pixels(pick, region, "pick") for pick in (LEAST, MOST)]
+    colours = [sample_color(lab, pixels) for pixels in picks]
     projected = degree_map(lab, *colours, luminance_weight=0.5)
     assert projected[away & (spot == 0)].max() > 0.15
-    _, two = material_degree(lab, projected, region, luminance_weight=0.5)
+    _, two = material_degree(lab, projected, region, picks, luminance_weight=0.5)
     assert two
 
 

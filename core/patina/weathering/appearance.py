@@ -30,10 +30,12 @@ POINT_TOLERANCE = 10.0  # ... those within this Delta E of the picked pixel
 MAP_DISTANCE = 0.5  # the appearance map's pixels: this far from the samples' line, at most
 # Two materials (issue 21): the boundary band's half-width, the share of the region's pixels
 # outside it that may look intermediate before the photo counts as holding stages, and the
-# ridge (in Lab units squared) added to each material's covariance.
+# ridge (in Lab units squared) added to each material's covariance; and the radius of the
+# disc that a material's part must hold to be that material and not the other's shading.
 BAND = 2
 STAGES_UNCERTAIN, STAGES_PROJECTED = 0.05, 0.095
 RIDGE = 1.0
+THIN = 4
 
 
 def region_mask(roi: np.ndarray, name: str = "roi") -> np.ndarray:
@@ -176,7 +178,31 @@ def _log_ratio(features: np.ndarray, clean: tuple, weathered: tuple) -> np.ndarr
     return _log_ratio_rows(np.ascontiguousarray(features, np.float32), *clean, *weathered)
 
 
-def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
+def material_features(lab: np.ndarray, region: np.ndarray, luminance_weight: float
+                      ) -> np.ndarray:
+    """Weighted L*a*b* whose a*b* do not follow the light, (H, W, 3) float32.
+
+    Shading scales a pixel's light (Eq. 4.1); scaling XYZ by s scales
+    L* + 16 and a*, b* alike by s^(1/3) (their cube roots), so a*b* times
+    (L*_m + 16) / (L* + 16), with L*_m the region's median, are the chroma the
+    pixel would have at the median light: a shadow's, a gap's or a sunlit
+    face's the same as the lit material's.
+    """
+    light = lab[:, :, 0]
+    scale = (float(np.median(light[region])) + 16.0) / np.maximum(light + 16.0, 1.0)
+    return np.stack([light * luminance_weight, lab[:, :, 1] * scale, lab[:, :, 2] * scale],
+                    axis=-1).astype(np.float32)
+
+
+def _areas(mask: np.ndarray, disc: np.ndarray) -> np.ndarray:
+    """``mask`` less its parts thinner than ``disc`` (an opening) further than the disc's
+    diameter from its wider parts."""
+    wide = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_OPEN, disc)
+    return mask & (cv2.dilate(wide, disc, iterations=2) > 0)
+
+
+def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray,
+                    samples: tuple[np.ndarray, np.ndarray], *,
                     luminance_weight: float) -> tuple[np.ndarray, bool]:
     """The degree of a surface of two materials, from the material and not the shading.
 
@@ -187,24 +213,38 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
     darker paint lies part-way towards dark rust, and so do the rust's own
     pits, so W_l of those degrees (Eq. 4.1) is the darkest paint and rust and
     growing rust rings itself with them (issue 21). Here each material is a
-    Gaussian in the weighted L*a*b* (its own spread of shading and texture),
-    fitted from the projection's two halves and refitted three times (on up to
-    FIT_PIXELS of the region's pixels); a pixel's degree is its material (0 or
-    1) and, within ``BAND`` pixels of the boundary between them, the
-    boundary's own blend (the labels blurred by one pixel), so that the
-    appearance map's intermediate degrees are the photo's own boundary pixels.
+    Gaussian in :func:`material_features` (the weighted L*a*b* with a*b* taken
+    to the median light, so that a shadow or a dark gap keeps its material's
+    chroma), fitted from the two halves of the projection between the
+    ``samples`` (the least- and most-weathered pick's pixels) in those
+    features and refitted three times (on up to FIT_PIXELS of the region's
+    pixels). A material's parts thinner than a disc of radius ``THIN`` further
+    than its diameter from its wider parts are the other's shading: a deck's
+    gaps, grooves and joints are the clean material in the dark, a rust's
+    black pits are rust (without this a deck's gaps, darker than the clean
+    wood and bluish, joined the grime and carried it along every board). A
+    pixel's degree is its material (0 or 1) and, within ``BAND`` pixels of the
+    boundary between them, the boundary's own blend (the labels blurred by one
+    pixel), so that the appearance map's intermediate degrees are the photo's
+    own boundary pixels.
 
-    Returns ``(degree, True)``, or ``(degree, False)`` unchanged where the photo
-    holds intermediate stages: away from the boundary, more than
-    ``STAGES_UNCERTAIN`` of the region's pixels are of an uncertain material
-    (posterior 0.05 to 0.95; lichen on bark: 30 %) or more than
-    ``STAGES_PROJECTED`` project between 0.25 and 0.75 after a 5 x 5 median
-    (the rusting gear: 11.7 %, whose stages are areas; a rough plaster and a
-    concrete: 3.5 and 7.4 %, 15.5 and 10.4 % unfiltered: their own shading's
-    scattered pits), or one material has under 16 pixels.
+    Returns ``(degree, True)``, or ``(degree, False)`` with ``degree``
+    unchanged where the photo holds intermediate stages: away from the
+    boundary, more than ``STAGES_UNCERTAIN`` of the region's pixels are of an
+    uncertain material (posterior 0.05 to 0.95, in parts of at least the
+    ``THIN`` disc; lichen on bark: 11 %) or more than ``STAGES_PROJECTED``
+    project between 0.25 and 0.75 after a 5 x 5 median (the rusting gear:
+    16.8 %, whose stages are areas; a rough plaster and a concrete: 2.4 and
+    4.1 %: their own shading's scattered pits), or one material has under 16
+    pixels, or the samples' features are under MIN_SAMPLE_DISTANCE apart.
     """
-    features = (lab * np.array([luminance_weight, 1.0, 1.0], np.float32))[region]
-    projected = degree[region]
+    full = material_features(lab, region, luminance_weight)
+    least, most = (full[pixels].mean(axis=0) for pixels in samples)
+    axis = most - least
+    if float(axis @ axis) < MIN_SAMPLE_DISTANCE**2:
+        return degree, False
+    projection = np.clip((full - least) @ (axis / float(axis @ axis)), 0.0, 1.0)
+    features, projected = full[region], projection[region]
     fit = slice(None, None, max(1, len(features) // FIT_PIXELS))
     sample, weathered = features[fit], projected[fit] >= 0.5
     for _ in range(3):
@@ -218,14 +258,18 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray, *,
     ratio = _log_ratio(features, *models)
     label = np.zeros(region.shape, bool)
     label[region] = ratio < 0
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * THIN + 1, 2 * THIN + 1))
+    label = _areas(label, disc)
+    label = region & ~_areas(region & ~label, disc)
     cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
     band = region & (cv2.dilate(label.view(np.uint8), cross, iterations=BAND) > 0) \
         & (cv2.dilate((region & ~label).view(np.uint8), cross, iterations=BAND) > 0)
     # Posterior of 0.05 to 0.95: |log ratio| below log(19).
     uncertain = np.zeros(region.shape, bool)
     uncertain[region] = np.abs(ratio) < np.log(19.0)
+    uncertain = cv2.morphologyEx(uncertain.view(np.uint8), cv2.MORPH_OPEN, disc) > 0
     inner = region & ~band
-    smooth = cv2.medianBlur(np.clip(degree, 0.0, 1.0).astype(np.float32), 5)
+    smooth = cv2.medianBlur(projection.astype(np.float32), 5)
     projected_between = inner & (smooth > 0.25) & (smooth < 0.75)
     if (inner & uncertain).sum() > STAGES_UNCERTAIN * region.sum() \
             or projected_between.sum() > STAGES_PROJECTED * region.sum():

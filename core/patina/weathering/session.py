@@ -179,7 +179,7 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
                                           luminance_weight=params.luminance_weight)
         region_for_map = alike if alike.any() else region
         if materials:
-            degree, two_materials = material_degree(lab, degree, region,
+            degree, two_materials = material_degree(lab, degree, region, (least_px, most_px),
                                                     luminance_weight=params.luminance_weight)
         if two_materials:  # every pixel is of one material or of the boundary between them
             region_for_map = region
