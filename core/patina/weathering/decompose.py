@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from .appearance import THIN
 from .render import blur
 
 __all__ = ["decompose", "local_extrema", "split_materials"]
@@ -135,11 +136,15 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
     look under that pixel's light, and S_c + S'_f (Eq. 4.5) the clean
     material under the rust's.
 
-    ``clean_below``: degrees at most this are the clean material's own pixels,
-    but for islands of them inside the other material (a moss's pale blades
+    ``clean_below``: degrees at most this are the clean material's own pixels
+    (those further than THIN pixels from the others carry the light in), but
+    for islands of them inside the other material (a moss's pale blades
     read as clean slate, whose a*b* the inpainting spread as a green tint).
     """
     clean = region & (degree <= clean_below)
+    # Inpainted from clean pixels away from the other material: its darkest edge pixels
+    # that pass for clean carried a dark granite's rust in under the patch as a streak.
+    known_clean = cv2.distanceTransform(clean.view(np.uint8), cv2.DIST_L2, 3) > THIN
     weight = np.where(region, 1.0 - degree, 0.0).astype(np.float32)
     own = (blur(shading * weight, MATERIAL_SIGMA) /
            np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)).astype(np.float32)
@@ -151,7 +156,7 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
         reach = LIGHTING_RADIUS + 2
         box = (slice(max(ys.min() - reach, 0), ys.max() + reach + 1),
                slice(max(xs.min() - reach, 0), xs.max() + reach + 1))
-        known = clean[box] & ~ndimage.binary_fill_holes(region[box] & ~clean[box])
+        known = known_clean[box] & ~ndimage.binary_fill_holes(region[box] & ~clean[box])
         light[box] = cv2.inpaint(own[box], (~known).view(np.uint8), LIGHTING_RADIUS,
                                  cv2.INPAINT_NS)
     out = degree * light + (1.0 - degree) * own

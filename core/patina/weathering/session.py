@@ -24,6 +24,7 @@ from ..validate import (
 )
 from .appearance import (
     POINT_RADIUS,
+    THIN,
     AppearanceMap,
     degree_map,
     like_the_samples,
@@ -425,11 +426,16 @@ class WeatheringSession:
         """M of Eq. 4.3 (weathering) or M' = 1 - M (deweathering) of the target.
 
         On two materials, only each material's own pixels, not the blend of the
-        boundary between them (which would bring the other material's colours).
+        boundary between them (which would bring the other material's colours);
+        for deweathering, none within THIN pixels of the weathered material,
+        whose darkest edge pixels may pass for the clean one (copied coherently,
+        a dark granite's rust edge left an orange streak in the deweathered patch).
         """
         mask = self.d0 >= self.threshold if weathering else self.d0 < self.threshold
         if self._target.two_materials:
             mask &= self.d0 >= PURE if weathering else self.d0 <= 1.0 - PURE
+            if not weathering:
+                mask &= cv2.distanceTransform(mask.view(np.uint8), cv2.DIST_L2, 3) > THIN
         return mask
 
     def _init_transfer(self, spec: dict, progress: Progress) -> None:
