@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .appearance import THIN
+from .appearance import BAND
 from .render import blur
 
 __all__ = ["decompose", "local_extrema", "split_materials"]
@@ -137,14 +137,14 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
     material under the rust's.
 
     ``clean_below``: degrees at most this are the clean material's own pixels
-    (those further than THIN pixels from the others carry the light in), but
+    (those further than BAND pixels from the others carry the light in), but
     for islands of them inside the other material (a moss's pale blades
     read as clean slate, whose a*b* the inpainting spread as a green tint).
     """
     clean = region & (degree <= clean_below)
     # Inpainted from clean pixels away from the other material: its darkest edge pixels
     # that pass for clean carried a dark granite's rust in under the patch as a streak.
-    known_clean = cv2.distanceTransform(clean.view(np.uint8), cv2.DIST_L2, 3) > THIN
+    known_clean = cv2.distanceTransform(clean.view(np.uint8), cv2.DIST_L2, 3) > BAND
     weight = np.where(region, 1.0 - degree, 0.0).astype(np.float32)
     own = (blur(shading * weight, MATERIAL_SIGMA) /
            np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)).astype(np.float32)

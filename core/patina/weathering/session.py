@@ -414,8 +414,11 @@ class WeatheringSession:
             return fine, self.chroma
         chroma = material.chroma
         smooth = np.zeros_like(chroma)
-        if lit:  # from the clean material's own pixels only, not the boundary's blend
-            weathered = (material.degree > 1.0 - PURE).astype(np.float32)
+        if lit:  # from the clean material's own pixels only, not the boundary's blend,
+            # nor the weathered material's edge pixels that pass for clean (a dark granite's
+            # grey-black rust pits and their orange neighbours, inpainted as an orange streak)
+            weathered = (cv2.distanceTransform((material.degree <= 1.0 - PURE).view(np.uint8),
+                                               cv2.DIST_L2, 3) <= THIN).astype(np.float32)
             smooth = np.stack([split_materials(chroma[:, :, c], weathered, material.region, 0.0)
                                for c in range(2)], axis=-1)
         rows, cols = np.maximum(source[:, :, 0], 0), np.maximum(source[:, :, 1], 0)
