@@ -135,7 +135,7 @@ def _stained_concrete() -> Scene:
 
 
 def scenes() -> list[Scene]:
-    """The issue's two scenes and eight collected two-material surfaces.
+    """The issue's two scenes, eight collected two-material surfaces and three for tuning.
 
     ``tuned``: the issue's two scenes (and the suite's synthetic plate) were
     looked at while choosing the method's constants, and concrete + moss and

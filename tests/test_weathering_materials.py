@@ -275,3 +275,19 @@ def test_the_demos_gear_and_bark_hold_stages(which):
     session = WeatheringSession(image, scene["roi"](image.shape[:2]), scene["least"],
                                 scene["most"], geometric_details=False)
     assert not session._target.two_materials
+
+
+def test_dark_gaps_through_the_spot_stay_the_clean_material():
+    # A deck's gaps, in the dark between its boards, were read as the grime they cross
+    # and carried it along every board (growth 9.5x the patch on the held-out deck).
+    image, _, spot = plate(grooves=False)
+    gaps = ((np.arange(SIZE[0]) - 10) % 24 < 4)[:, None] & np.ones(SIZE, bool)
+    image = np.where(gaps[:, :, None], image * np.float32(0.2),
+                     image).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    out = patina.weather(image, roi, LEAST, MOST, amount=0.6)
+    away = gaps & (ndimage.distance_transform_edt(spot == 0) > 4) & (roi > 0)
+    assert out.initial_degree[away].max() < 0.01
+    far = gaps & (ndimage.distance_transform_edt(spot == 0) > 2 * RADIUS) & (roi > 0)
+    assert far.any() and out.degree[far].max() < 0.5

@@ -20,8 +20,8 @@ from scipy import ndimage
 
 from ..errors import InputError
 
-__all__ = ["AppearanceMap", "degree_map", "like_the_samples", "material_degree", "region_mask",
-           "sample_color", "sample_pixels"]
+__all__ = ["AppearanceMap", "degree_map", "inside_by", "like_the_samples", "material_degree",
+           "material_features", "region_mask", "sample_color", "sample_pixels"]
 
 # Two samples closer than this (Delta E, after the luminance weight) are "the same colour".
 MIN_SAMPLE_DISTANCE = 2.0
@@ -192,6 +192,11 @@ def material_features(lab: np.ndarray, region: np.ndarray, luminance_weight: flo
     scale = (float(np.median(light[region])) + 16.0) / np.maximum(light + 16.0, 1.0)
     return np.stack([light * luminance_weight, lab[:, :, 1] * scale, lab[:, :, 2] * scale],
                     axis=-1).astype(np.float32)
+
+
+def inside_by(mask: np.ndarray, pixels: float) -> np.ndarray:
+    """The pixels of ``mask`` further than ``pixels`` from any pixel outside it (bool)."""
+    return cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 3) > pixels
 
 
 def _areas(mask: np.ndarray, disc: np.ndarray) -> np.ndarray:

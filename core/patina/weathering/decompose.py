@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .appearance import BAND
+from .appearance import BAND, inside_by
 from .render import blur
 
 __all__ = ["decompose", "local_extrema", "split_materials"]
@@ -144,7 +144,7 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
     clean = region & (degree <= clean_below)
     # Inpainted from clean pixels away from the other material: its darkest edge pixels
     # that pass for clean carried a dark granite's rust in under the patch as a streak.
-    known_clean = cv2.distanceTransform(clean.view(np.uint8), cv2.DIST_L2, 3) > BAND
+    known_clean = inside_by(clean, BAND)
     weight = np.where(region, 1.0 - degree, 0.0).astype(np.float32)
     own = (blur(shading * weight, MATERIAL_SIGMA) /
            np.maximum(blur(weight, MATERIAL_SIGMA), 1e-6)).astype(np.float32)

@@ -27,6 +27,7 @@ from .appearance import (
     THIN,
     AppearanceMap,
     degree_map,
+    inside_by,
     like_the_samples,
     material_degree,
     region_mask,
@@ -417,8 +418,7 @@ class WeatheringSession:
         if lit:  # from the clean material's own pixels only, not the boundary's blend,
             # nor the weathered material's edge pixels that pass for clean (a dark granite's
             # grey-black rust pits and their orange neighbours, inpainted as an orange streak)
-            weathered = (cv2.distanceTransform((material.degree <= 1.0 - PURE).view(np.uint8),
-                                               cv2.DIST_L2, 3) <= THIN).astype(np.float32)
+            weathered = (~inside_by(material.degree <= 1.0 - PURE, THIN)).astype(np.float32)
             smooth = np.stack([split_materials(chroma[:, :, c], weathered, material.region, 0.0)
                                for c in range(2)], axis=-1)
         rows, cols = np.maximum(source[:, :, 0], 0), np.maximum(source[:, :, 1], 0)
@@ -438,7 +438,7 @@ class WeatheringSession:
         if self._target.two_materials:
             mask &= self.d0 >= PURE if weathering else self.d0 <= 1.0 - PURE
             if not weathering:
-                mask &= cv2.distanceTransform(mask.view(np.uint8), cv2.DIST_L2, 3) > THIN
+                mask &= inside_by(mask, THIN)
         return mask
 
     def _init_transfer(self, spec: dict, progress: Progress) -> None:
