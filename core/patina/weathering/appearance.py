@@ -36,6 +36,10 @@ BAND = 2
 STAGES_UNCERTAIN, STAGES_PROJECTED = 0.05, 0.095
 RIDGE = 1.0
 THIN = 4
+# Of the pixels that looked intermediate, the share that the chroma alone must call clean for
+# them to count as the clean material's light (a cast shadow and a sunlit face: 99.5 %; lichen
+# on bark, whose stages they are: 84 %).
+SHADED = 0.95
 
 
 def region_mask(roi: np.ndarray, name: str = "roi") -> np.ndarray:
@@ -233,6 +237,13 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray,
     pixel), so that the appearance map's intermediate degrees are the photo's
     own boundary pixels.
 
+    Where the photo looks like one of stages (below) only for its luminance,
+    the chroma decides: a cast shadow or a sunlit face of the clean material
+    lies part-way to a light grime in L* alone, and Eq. 4.1 gives shading no
+    chroma. The materials are refitted with ``luminance_weight`` 0, and used if
+    that photo is no longer one of stages and ``SHADED`` of the pixels that
+    looked intermediate are then the clean material.
+
     Returns ``(degree, True)``, or ``(degree, False)`` with ``degree``
     unchanged where the photo holds intermediate stages: away from the
     boundary, more than ``STAGES_UNCERTAIN`` of the region's pixels are of an
@@ -243,22 +254,39 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray,
     4.1 %: their own shading's scattered pits), or one material has under 16
     pixels, or the samples' features are under MIN_SAMPLE_DISTANCE apart.
     """
+    first = _two_materials(lab, region, samples, luminance_weight)
+    if first is None:
+        return degree, False
+    found, flagged, stages = first
+    if not stages:
+        return found, True
+    second = _two_materials(lab, region, samples, 0.0)
+    if second is None or second[2]:
+        return degree, False
+    return (second[0], True) if (second[0][flagged] < 0.5).mean() >= SHADED else (degree, False)
+
+
+def _two_materials(lab: np.ndarray, region: np.ndarray, samples: tuple[np.ndarray, np.ndarray],
+                   luminance_weight: float) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """:func:`material_degree`'s degree with features of ``luminance_weight``, the pixels
+    that look intermediate and whether they make the photo one of stages; None where one
+    material has too few pixels or the samples are too close."""
     full = material_features(lab, region, luminance_weight)
     least, most = (full[pixels].mean(axis=0) for pixels in samples)
     axis = most - least
     if float(axis @ axis) < MIN_SAMPLE_DISTANCE**2:
-        return degree, False
+        return None
     projection = np.clip((full - least) @ (axis / float(axis @ axis)), 0.0, 1.0)
     features, projected = full[region], projection[region]
     fit = slice(None, None, max(1, len(features) // FIT_PIXELS))
     sample, weathered = features[fit], projected[fit] >= 0.5
     for _ in range(3):
         if weathered.sum() < 16 or (~weathered).sum() < 16:
-            return degree, False
+            return None
         models = _gaussian(sample[~weathered]), _gaussian(sample[weathered])
         weathered = _log_ratio(sample, *models) < 0
     if weathered.sum() < 16 or (~weathered).sum() < 16:
-        return degree, False
+        return None
     models = _gaussian(sample[~weathered]), _gaussian(sample[weathered])
     ratio = _log_ratio(features, *models)
     label = np.zeros(region.shape, bool)
@@ -276,12 +304,12 @@ def material_degree(lab: np.ndarray, degree: np.ndarray, region: np.ndarray,
     inner = region & ~band
     smooth = cv2.medianBlur(projection.astype(np.float32), 5)
     projected_between = inner & (smooth > 0.25) & (smooth < 0.75)
-    if (inner & uncertain).sum() > STAGES_UNCERTAIN * region.sum() \
-            or projected_between.sum() > STAGES_PROJECTED * region.sum():
-        return degree, False
+    stages = (inner & uncertain).sum() > STAGES_UNCERTAIN * region.sum() \
+        or projected_between.sum() > STAGES_PROJECTED * region.sum()
     blend = cv2.GaussianBlur(label.astype(np.float32), (0, 0), 1.0,
                              borderType=cv2.BORDER_REFLECT)
-    return np.where(band, blend, label).astype(np.float32), True
+    return np.where(band, blend, label).astype(np.float32), \
+        (inner & uncertain) | projected_between, stages
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,7 @@ CLIP_LOW, CLIP_HIGH = 5.0, 95.0  # percentiles of the fine shading kept as textu
 MODES = ("weather", "deweather")
 FALLOFFS = ("gaussian", "constant")
 PURE = 0.99  # two materials: a pixel of this degree (or 1 - it) is of one material only
+LIGHT_FLOOR = 1e-3  # ... and the least light S_c that their relative fine features divide by
 
 
 @dataclass(frozen=True)
@@ -190,8 +191,12 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     reflectance = appearance.lookup(degree)
     shading = (lab[:, :, 0] / reflectance[:, :, 0]).astype(np.float32)  # Eq. 4.1
     if details and two_materials:
-        coarse = split_materials(shading, degree, region, 1.0 - PURE)
-        fine = (shading - coarse).astype(np.float32)  # Eq. 4.2
+        # Eq. 4.2 with the fine features relative to the light, S = S_c (1 + S_f): shading
+        # multiplies (Eq. 4.1), so a lit rust's relief copied into a shadow is the shadow's
+        # share of it (added as it was, a grime's pits in a cast shadow went black; see
+        # WeatheringSession._synthesize).
+        coarse = np.maximum(split_materials(shading, degree, region, 1.0 - PURE), LIGHT_FLOOR)
+        fine = (shading / coarse - 1.0).astype(np.float32)
     elif details:
         report(progress, 0.4, "decomposing the shading")
         coarse, fine = decompose(shading, params.detail_scales, params.smoothness)  # Eq. 4.2
@@ -413,6 +418,9 @@ class WeatheringSession:
         self.texture_source = np.where(source >= 0, source + np.array([y0, x0], np.int32), -1)
         if target is not None or not material.two_materials:
             return fine, self.chroma
+        # S'_f back to shading units under each pixel's light, at most the source pixels'
+        # typical light: dimmed in a shadow, and as bright as the photo's own elsewhere.
+        fine = fine * np.minimum(material.coarse, np.median(material.coarse[allowed]))
         chroma = material.chroma
         smooth = np.zeros_like(chroma)
         if lit:  # from the clean material's own pixels only, not the boundary's blend,
