@@ -157,7 +157,10 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
         box = (slice(max(ys.min() - reach, 0), ys.max() + reach + 1),
                slice(max(xs.min() - reach, 0), xs.max() + reach + 1))
         known = known_clean[box] & ~ndimage.binary_fill_holes(region[box] & ~clean[box])
-        light[box] = cv2.inpaint(own[box], (~known).view(np.uint8), LIGHTING_RADIUS,
+        # The clean material's typical light and colour carry in, not its outliers: a few
+        # rust pixels that passed for dark granite were continued as an orange streak.
+        typical = np.clip(own[box], *np.percentile(own[clean], (1, 99))).astype(np.float32)
+        light[box] = cv2.inpaint(typical, (~known).view(np.uint8), LIGHTING_RADIUS,
                                  cv2.INPAINT_NS)
     out = degree * light + (1.0 - degree) * own
     return np.where(region, out, shading).astype(np.float32)
