@@ -291,3 +291,24 @@ def test_dark_gaps_through_the_spot_stay_the_clean_material():
     assert out.initial_degree[away].max() < 0.01
     far = gaps & (ndimage.distance_transform_edt(spot == 0) > 2 * RADIUS) & (roi > 0)
     assert far.any() and out.degree[far].max() < 0.5
+
+
+def test_a_cast_shadow_and_a_sunlit_face_are_the_clean_materials_light():
+    # Grey stone with a light pinkish grime spot: in L* a shadow and a sunlit face lie
+    # part-way to the grime, so the stone looked like a photo of stages (and kept Bandeira
+    # and Walter's degrees); its chroma (Eq. 4.1 gives shading none) tells that the stone
+    # in the shadow and in the sun is the stone.
+    _, _, spot = plate(grooves=False)
+    rng = np.random.default_rng(1)
+    rough = 1 + 0.15 * ndimage.gaussian_filter(rng.standard_normal(SIZE), 1.0) / 0.28
+    xx = np.arange(SIZE[1])[None, :] + np.zeros(SIZE)
+    light = np.where(xx < 0.45 * SIZE[1], 0.45, 1.0) * np.where(xx > 0.85 * SIZE[1], 1.35, 1.0)
+    colour = np.where(spot[:, :, None] > 0, np.array([0.72, 0.62, 0.58]) * rough[:, :, None],
+                      np.array([0.42, 0.42, 0.43]))
+    image = np.clip(colour * light[:, :, None], 0, 1).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    session = WeatheringSession(image, roi, (80, 20), MOST)
+    assert session._target.two_materials
+    away = (roi > 0) & ~band(spot)
+    assert np.abs(session.d0 - spot)[away].max() < 0.01
