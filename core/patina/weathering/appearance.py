@@ -188,12 +188,14 @@ def material_features(lab: np.ndarray, region: np.ndarray, luminance_weight: flo
 
     Shading scales a pixel's light (Eq. 4.1); scaling XYZ by s scales
     L* + 16 and a*, b* alike by s^(1/3) (their cube roots), so a*b* times
-    (L*_m + 16) / (L* + 16), with L*_m the region's median, are the chroma the
-    pixel would have at the median light: a shadow's, a gap's or a sunlit
-    face's the same as the lit material's.
+    (L*_m + 16) / (L* + 16), with L*_m the region's median (of up to FIT_PIXELS
+    of its pixels), are the chroma the pixel would have at the median light: a
+    shadow's, a gap's or a sunlit face's the same as the lit material's.
     """
     light = lab[:, :, 0]
-    scale = (float(np.median(light[region])) + 16.0) / np.maximum(light + 16.0, 1.0)
+    inside = light[region]
+    median = float(np.median(inside[:: max(1, inside.size // FIT_PIXELS)]))
+    scale = (median + 16.0) / np.maximum(light + 16.0, 1.0)
     return np.stack([light * luminance_weight, lab[:, :, 1] * scale, lab[:, :, 2] * scale],
                     axis=-1).astype(np.float32)
 

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .appearance import BAND, inside_by
+from .appearance import BAND, FIT_PIXELS, inside_by
 from .render import blur
 
 __all__ = ["decompose", "local_extrema", "split_materials"]
@@ -157,9 +157,12 @@ def split_materials(shading: np.ndarray, degree: np.ndarray, region: np.ndarray,
         box = (slice(max(ys.min() - reach, 0), ys.max() + reach + 1),
                slice(max(xs.min() - reach, 0), xs.max() + reach + 1))
         known = known_clean[box] & ~ndimage.binary_fill_holes(region[box] & ~clean[box])
-        # The clean material's typical light and colour carry in, not its outliers: a few
+        # The clean material's typical light and colour (1-99 %, of up to FIT_PIXELS of its
+        # pixels) carry in, not its outliers: a few
         # rust pixels that passed for dark granite were continued as an orange streak.
-        typical = np.clip(own[box], *np.percentile(own[clean], (1, 99))).astype(np.float32)
+        values = own[clean]
+        typical = np.clip(own[box], *np.percentile(values[:: max(1, values.size // FIT_PIXELS)],
+                                                   (1, 99))).astype(np.float32)
         light[box] = cv2.inpaint(typical, (~known).view(np.uint8), LIGHTING_RADIUS,
                                  cv2.INPAINT_NS)
     out = degree * light + (1.0 - degree) * own
