@@ -439,8 +439,8 @@ class WeatheringSession:
         On two materials, only each material's own pixels, not the blend of the
         boundary between them (which would bring the other material's colours);
         for deweathering, none within THIN pixels of the weathered material,
-        whose darkest edge pixels may pass for the clean one (copied coherently,
-        a dark granite's rust edge left an orange streak in the deweathered patch).
+        whose edge pixels may pass for the clean one (a rust's grey-black pits on
+        dark granite) and would be copied coherently, as runs, into the patch.
         """
         mask = self.d0 >= self.threshold if weathering else self.d0 < self.threshold
         if self._target.two_materials:
