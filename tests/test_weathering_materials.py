@@ -89,10 +89,11 @@ def test_the_degree_is_the_material_not_the_shading(scene, results):
     # Bandeira and Walter's projection reads the grooves as part-way to rust (the failure).
     lab = rgb_to_lab(image)
     region = roi > 0
-    colours = [sample_color(lab, sample_pixels(pick, region, "pick")) for pick in (LEAST, MOST)]
+    picks = [sample_pixels(pick, region, "pick") for pick in (LEAST, MOST)]
+    colours = [sample_color(lab, pixels) for pixels in picks]
     projected = degree_map(lab, *colours, luminance_weight=0.5)
     assert projected[away & (spot == 0)].max() > 0.15
-    _, two = material_degree(lab, projected, region, luminance_weight=0.5)
+    _, two = material_degree(lab, projected, region, picks, luminance_weight=0.5)
     assert two
 
 
@@ -274,3 +275,40 @@ def test_the_demos_gear_and_bark_hold_stages(which):
     session = WeatheringSession(image, scene["roi"](image.shape[:2]), scene["least"],
                                 scene["most"], geometric_details=False)
     assert not session._target.two_materials
+
+
+def test_dark_gaps_through_the_spot_stay_the_clean_material():
+    # A deck's gaps, in the dark between its boards, were read as the grime they cross
+    # and carried it along every board (growth 9.5x the patch on the held-out deck).
+    image, _, spot = plate(grooves=False)
+    gaps = ((np.arange(SIZE[0]) - 10) % 24 < 4)[:, None] & np.ones(SIZE, bool)
+    image = np.where(gaps[:, :, None], image * np.float32(0.2),
+                     image).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    out = patina.weather(image, roi, LEAST, MOST, amount=0.6)
+    away = gaps & (ndimage.distance_transform_edt(spot == 0) > 4) & (roi > 0)
+    assert out.initial_degree[away].max() < 0.01
+    far = gaps & (ndimage.distance_transform_edt(spot == 0) > 2 * RADIUS) & (roi > 0)
+    assert far.any() and out.degree[far].max() < 0.5
+
+
+def test_a_cast_shadow_and_a_sunlit_face_are_the_clean_materials_light():
+    # Grey stone with a light pinkish grime spot: in L* a shadow and a sunlit face lie
+    # part-way to the grime, so the stone looked like a photo of stages (and kept Bandeira
+    # and Walter's degrees); its chroma (Eq. 4.1 gives shading none) tells that the stone
+    # in the shadow and in the sun is the stone.
+    _, _, spot = plate(grooves=False)
+    rng = np.random.default_rng(1)
+    rough = 1 + 0.15 * ndimage.gaussian_filter(rng.standard_normal(SIZE), 1.0) / 0.28
+    xx = np.arange(SIZE[1])[None, :] + np.zeros(SIZE)
+    light = np.where(xx < 0.45 * SIZE[1], 0.45, 1.0) * np.where(xx > 0.85 * SIZE[1], 1.35, 1.0)
+    colour = np.where(spot[:, :, None] > 0, np.array([0.72, 0.62, 0.58]) * rough[:, :, None],
+                      np.array([0.42, 0.42, 0.43]))
+    image = np.clip(colour * light[:, :, None], 0, 1).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    session = WeatheringSession(image, roi, (80, 20), MOST)
+    assert session._target.two_materials
+    away = (roi > 0) & ~band(spot)
+    assert np.abs(session.d0 - spot)[away].max() < 0.01

@@ -24,8 +24,10 @@ from ..validate import (
 )
 from .appearance import (
     POINT_RADIUS,
+    THIN,
     AppearanceMap,
     degree_map,
+    inside_by,
     like_the_samples,
     material_degree,
     region_mask,
@@ -53,6 +55,7 @@ CLIP_LOW, CLIP_HIGH = 5.0, 95.0  # percentiles of the fine shading kept as textu
 MODES = ("weather", "deweather")
 FALLOFFS = ("gaussian", "constant")
 PURE = 0.99  # two materials: a pixel of this degree (or 1 - it) is of one material only
+LIGHT_FLOOR = 1e-3  # ... and the least light S_c that their relative fine features divide by
 
 
 @dataclass(frozen=True)
@@ -179,7 +182,7 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
                                           luminance_weight=params.luminance_weight)
         region_for_map = alike if alike.any() else region
         if materials:
-            degree, two_materials = material_degree(lab, degree, region,
+            degree, two_materials = material_degree(lab, degree, region, (least_px, most_px),
                                                     luminance_weight=params.luminance_weight)
         if two_materials:  # every pixel is of one material or of the boundary between them
             region_for_map = region
@@ -188,8 +191,12 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     reflectance = appearance.lookup(degree)
     shading = (lab[:, :, 0] / reflectance[:, :, 0]).astype(np.float32)  # Eq. 4.1
     if details and two_materials:
-        coarse = split_materials(shading, degree, region, 1.0 - PURE)
-        fine = (shading - coarse).astype(np.float32)  # Eq. 4.2
+        # Eq. 4.2 with the fine features relative to the light, S = S_c (1 + S_f): shading
+        # multiplies (Eq. 4.1), so a lit rust's relief copied into a shadow is the shadow's
+        # share of it (added as it was, a grime's pits in a cast shadow went black; see
+        # WeatheringSession._synthesize).
+        coarse = np.maximum(split_materials(shading, degree, region, 1.0 - PURE), LIGHT_FLOOR)
+        fine = (shading / coarse - 1.0).astype(np.float32)
     elif details:
         report(progress, 0.4, "decomposing the shading")
         coarse, fine = decompose(shading, params.detail_scales, params.smoothness)  # Eq. 4.2
@@ -411,10 +418,15 @@ class WeatheringSession:
         self.texture_source = np.where(source >= 0, source + np.array([y0, x0], np.int32), -1)
         if target is not None or not material.two_materials:
             return fine, self.chroma
+        # S'_f back to shading units under each pixel's light, at most the source pixels'
+        # typical light: dimmed in a shadow, and as bright as the photo's own elsewhere.
+        fine = fine * np.minimum(material.coarse, np.median(material.coarse[allowed]))
         chroma = material.chroma
         smooth = np.zeros_like(chroma)
-        if lit:  # from the clean material's own pixels only, not the boundary's blend
-            weathered = (material.degree > 1.0 - PURE).astype(np.float32)
+        if lit:  # from the clean material's own pixels only, not the boundary's blend,
+            # nor the weathered material's edge pixels that pass for clean (a dark granite's
+            # grey-black rust pits and their orange neighbours, inpainted as an orange streak)
+            weathered = (~inside_by(material.degree <= 1.0 - PURE, THIN)).astype(np.float32)
             smooth = np.stack([split_materials(chroma[:, :, c], weathered, material.region, 0.0)
                                for c in range(2)], axis=-1)
         rows, cols = np.maximum(source[:, :, 0], 0), np.maximum(source[:, :, 1], 0)
@@ -425,11 +437,16 @@ class WeatheringSession:
         """M of Eq. 4.3 (weathering) or M' = 1 - M (deweathering) of the target.
 
         On two materials, only each material's own pixels, not the blend of the
-        boundary between them (which would bring the other material's colours).
+        boundary between them (which would bring the other material's colours);
+        for deweathering, none within THIN pixels of the weathered material,
+        whose edge pixels may pass for the clean one (a rust's grey-black pits on
+        dark granite) and would be copied coherently, as runs, into the patch.
         """
         mask = self.d0 >= self.threshold if weathering else self.d0 < self.threshold
         if self._target.two_materials:
             mask &= self.d0 >= PURE if weathering else self.d0 <= 1.0 - PURE
+            if not weathering:
+                mask &= inside_by(mask, THIN)
         return mask
 
     def _init_transfer(self, spec: dict, progress: Progress) -> None:
