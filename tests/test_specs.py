@@ -205,8 +205,10 @@ def test_job_parameters_come_from_the_specs():
     stains = JOBS["water_stains"]
     for p in stains_spec.SPEC.select(stains_spec.USER_PARAMETERS):
         param = stains.param(p.name)
-        assert (param.default, param.low, param.high, param.help) == \
-            (p.default, p.low, p.high, p.help)
+        assert (param.default, param.low, param.high) == (p.default, p.low, p.high)
+        # The tooltip: the spec's help, then the thesis's term where it has a symbol.
+        assert param.help == (f"{p.help} Thesis: {p.name.replace('_', ' ')} ({p.symbol})."
+                              if p.symbol else p.help)
         # The dialog's label carries the unit: "Drop size (%)".
         assert param.label == (f"{p.label} ({p.unit})" if p.unit else p.label)
     matte = JOBS["reflection_matte"]

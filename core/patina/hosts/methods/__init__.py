@@ -32,17 +32,21 @@ def host_param(p: Parameter) -> Param:
 
     An open end shows as ``end + step`` (a dialog's range is closed); an ``int``
     whose default is None (chosen by the method) shows 0 for it. The label carries the
-    unit and what 0 means there: "Wave filter size (px, 0: from the waves)".
+    unit and what 0 means there: "Wave filter size (px, 0: from the waves)"; the help (the
+    tooltip) ends with the thesis's term and symbol: "Thesis: absorptivity (k_a, Eq. 3.1)."
     """
+    # The tooltip names the thesis's term and symbol; the label keeps the trade's word.
+    tip = (f"{p.help} Thesis: {p.name.replace('_', ' ')} ({p.symbol})." if p.symbol
+           else p.help)
     if p.kind == "color":  # RGB in [0, 1], from a hex text as the core reads it
         from ...validate import parse_color
 
         rgb = parse_color(p.default).tolist() if isinstance(p.default, str) else p.default
-        return Param(p.name, p.label, "color", list(rgb), help=p.help)
+        return Param(p.name, p.label, "color", list(rgb), help=tip)
     if p.kind == "choice":
-        return Param(p.name, p.label, "choice", p.default, choices=p.choices, help=p.help)
+        return Param(p.name, p.label, "choice", p.default, choices=p.choices, help=tip)
     if p.kind == "bool":
-        return Param(p.name, p.label, "bool", p.default, help=p.help)
+        return Param(p.name, p.label, "bool", p.default, help=tip)
     low = p.low + p.step if p.low_open else p.low
     high = p.high - p.step if p.high_open else p.high
     default, notes = p.default, [p.unit] if p.unit else []
@@ -50,7 +54,7 @@ def host_param(p: Parameter) -> Param:
         low, default = 0, 0
         notes.append(f"0: {p.auto}")
     label = f"{p.label} ({', '.join(notes)})" if notes else p.label
-    return Param(p.name, label, p.kind, default, low, high, help=p.help)
+    return Param(p.name, label, p.kind, default, low, high, help=tip)
 
 
 def job_params(spec: Spec, names: Iterable[str] | None = None) -> tuple[Param, ...]:
