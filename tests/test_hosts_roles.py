@@ -13,6 +13,7 @@ from patina.hosts import (
     JobError,
     Raster,
     check_params,
+    choices,
     collect,
     get_job,
     is_named,
@@ -25,7 +26,12 @@ from patina.hosts.run import RUNNERS, from_array, pack_file, to_array
 
 
 class FakeHost:
-    """A host holding arrays: what an adapter hands patina.hosts.collect."""
+    """A host holding arrays: what an adapter hands patina.hosts.collect.
+
+    Its items (what a dialog would let the user choose) are names: a chosen layer or path
+    is the one of that name, whatever the roles' names; ``"image"`` is the layer the job
+    runs on.
+    """
 
     def __init__(self, image, layers=None, region=None, paths=(), placed=(), files=None):
         self._image = from_array(image)
@@ -38,17 +44,21 @@ class FakeHost:
     def image(self) -> Raster:
         return self._image
 
-    def layer(self, name):
-        return self._layers.get(name)
+    def layer(self, name, item=None):
+        return self._layers.get(name if item is None else item)
 
     def region(self):
         return self._region
 
-    def paths(self):
-        return self._paths
+    def paths(self, item=None):
+        return [p for p in self._paths if item is None or p[0] == item]
 
-    def layers(self, prefix):
-        return [p for p in self._placed if is_named(p[0], prefix)]
+    def layers(self, prefix, item=None):
+        return [p for p in self._placed
+                if (is_named(p[0], prefix) if item is None else p[0] == item)]
+
+    def unusable(self, item):
+        return "the layer the job runs on" if item == "image" else ""
 
     def file(self, name):
         return self._files.get(name)
@@ -222,3 +232,94 @@ def test_new_roles_name_what_is_missing():
     odd = Job("odd", "Odd", "", inputs=(IMAGE, Input("sound")))
     with pytest.raises(JobError, match="does not know the input role 'sound'"):
         collect(odd, FakeHost(image))
+
+
+def test_every_choice_is_an_argument_of_its_own():
+    """A dialog argument per layer and path a job reads by name: a property name of its own
+    (not a parameter's), in the retoucher's words, saying what empty means."""
+    for job in JOBS.values():
+        found = choices(job)
+        names = [c.name for c in found] + [p.name for p in job.params]
+        assert len(set(names)) == len(names), job.name
+        for choice in found:
+            assert re.fullmatch(r"[a-z][a-z0-9-]*", property_name(choice))
+            assert choice.kind in ("layer", "path") and choice.label.endswith(choice.kind)
+            assert choice.empty_label.startswith(f"{choice.label} (empty: the ")
+    assert [c.empty_label for c in choices(JOBS["segment"])] == [
+        "Strokes layer (empty: the layer named scribbles)"]
+    assert [(c.name, c.path_role) for c in choices(JOBS["water_stains"])] == [
+        ("source_path", "source"), ("terminal_path", "terminal"), ("mesh_path", "mesh")]
+    assert choices(JOBS["water_stains"])[0].empty_label == \
+        "Source path (empty: the paths named source...)"
+    assert [c.name for c in choices(JOBS["weathering_transfer"])] == [
+        "exemplar_layer", "exemplar_path", "weathering_path"]
+    assert [c.name for c in choices(JOBS["weathering_brush"])] == [
+        "weathering_path", "brush_layer"]
+    assert [c.name for c in choices(JOBS["reflection_composite"])] == [
+        "object_layer", "contact_path"]
+
+
+def test_a_chosen_layer_is_read_whatever_its_name():
+    image = np.zeros((6, 8, 3), np.float32)
+    named, other = np.zeros((6, 8, 4), np.float32), np.ones((6, 8, 4), np.float32)
+    host = FakeHost(image, {"scribbles": named, "my strokes": other})
+    chosen = collect("segment", host, chosen={"scribbles_layer": "my strokes"})
+    np.testing.assert_array_equal(to_array(chosen.rasters["scribbles"]), other)
+    # empty (None, or not given): the layer named scribbles, as before
+    for empty in ({"scribbles_layer": None}, {}, None):
+        request = collect("segment", host, chosen=empty)
+        np.testing.assert_array_equal(to_array(request.rasters["scribbles"]), named)
+    # no layer named scribbles: a chosen one serves
+    lone = FakeHost(image, {"my strokes": other})
+    assert "scribbles" in collect("segment", lone, chosen={"scribbles_layer": "my strokes"}).rasters
+    objects = [("object 1", np.ones((2, 2, 4), np.float32), (0, 0)),
+               ("tree", np.ones((3, 3, 4), np.float32), (1, 1))]
+    brushed = FakeHost(image, {"mask": np.ones((6, 8, 4), np.float32)}, placed=objects,
+                       paths=[("weathering", [(0, 0), (1, 1)], [(0, 0), (1, 1)], False)])
+    request = collect(NEW_ROLES, brushed, chosen={"brush_layer": "mask", "object_layer": "tree"})
+    assert "brush" in request.rasters
+    assert request.values["object"] == [{"name": "tree", "offset": [1, 1]}]
+
+
+def test_a_chosen_path_replaces_the_named_ones_of_its_role():
+    image = np.zeros((6, 8, 3), np.float32)
+    paths = [("source 1", [(0, 1), (5, 1)], [(0, 1), (5, 1)], False),
+             ("source 2", [(1, 2), (4, 2)], [(1, 2), (4, 2)], False),
+             ("drip", [(2, 0), (2, 3)], [(2, 0), (2, 3)], False),
+             ("terminal", [(0, 5), (7, 5)], [(0, 5), (7, 5)], False),
+             ("two", [(0, 0), (7, 5)], [(1.0, 2.0), (6.5, 4.0)], False),
+             ("weathering", [(0, 0), (1, 1)], [(0.0, 0.0), (1.0, 1.0)], False)]
+    host = FakeHost(image, paths=paths)
+    request = collect("water_stains", host, chosen={"source_path": "drip"})
+    assert request.paths["source"] == [[[2.0, 0.0], [2.0, 3.0]]]
+    assert request.paths["terminal"] == [[[0.0, 5.0], [7.0, 5.0]]]  # by name, as before
+    assert len(collect("water_stains", host).paths["source"]) == 2
+    region = np.ones((6, 8, 1), np.float32)
+    picked = collect("weather", FakeHost(image, region=region, paths=paths),
+                     chosen={"weathering_path": "two"})
+    assert picked.values["weathering"] == [[1.0, 2.0], [6.5, 4.0]]
+    named = collect("weather", FakeHost(image, region=region, paths=paths))
+    assert named.values["weathering"] == [[0.0, 0.0], [1.0, 1.0]]
+
+
+def test_a_wrong_choice_is_named_before_anything_runs():
+    image = np.zeros((6, 8, 3), np.float32)
+    host = FakeHost(image, {"scribbles": np.zeros((6, 8, 4), np.float32)})
+    with pytest.raises(JobError, match=r"^Segment by Scribbles: the strokes layer chosen is the "
+                                       r"layer the job runs on; choose another layer, or none "
+                                       r"for the layer named scribbles\.$"):
+        collect("segment", host, chosen={"scribbles_layer": "image"})
+    with pytest.raises(JobError, match="nothing to choose called brush_layer"):
+        collect("segment", host, chosen={"brush_layer": "scribbles"})
+    three = [("line", [(0, 0), (2, 2)], [(0, 0), (1, 1), (2, 2)], False),
+             ("dot", [(3, 3)], [(3, 3)], False)]
+    region = np.ones((6, 8, 1), np.float32)
+    with pytest.raises(JobError, match=r"^Weather: the weathering path chosen must have exactly "
+                                       r"two points \(.*\); it has 3\.$"):
+        collect("weather", FakeHost(image, region=region, paths=three),
+                chosen={"weathering_path": "line"})
+    # every problem in the one message: a one-point source path and a missing mesh is fine
+    with pytest.raises(JobError, match=r"the source path chosen has no line of two points.*"
+                                       r"Also, .*the terminal path chosen has no line"):
+        collect("water_stains", FakeHost(image, paths=three),
+                chosen={"source_path": "dot", "terminal_path": "nothing"})

@@ -6,7 +6,8 @@
   their runners; their parameters are made from the methods' specs.
 - :mod:`.roles`: the input roles as registered handlers (selection, the
   ``scribbles`` layer, named paths, point pairs, mask layers, layers by prefix,
-  files kept with the image), the :class:`Host` protocol and :func:`collect`.
+  files kept with the image), the layers and paths a dialog lets the user choose
+  instead (:func:`choices`), the :class:`Host` protocol and :func:`collect`.
 - :mod:`.protocol`: rasters (raw bytes, no numpy needed), requests, results,
   the bridge's files and lines, :class:`JobError` and :class:`JobCancelled`.
 - :mod:`.remote`: running a job through ``python -m patina.hosts.server``.
@@ -119,10 +120,12 @@ from .roles import (
     PATH_ROLES,
     ROLES,
     SCRIBBLES_LAYER,
+    Choice,
     Host,
     PlacedLayer,
     action_name,
     check_params,
+    choices,
     collect,
     is_named,
     path_role,
@@ -165,6 +168,7 @@ __all__ = [
     "SHARED_MODULES",
     "STDLIB_MODULES",
     "Bridge",
+    "Choice",
     "Host",
     "Input",
     "Job",
@@ -179,6 +183,7 @@ __all__ = [
     "action_name",
     "bridge",
     "check_params",
+    "choices",
     "close_bridges",
     "collect",
     "dump_jobs",

@@ -14,6 +14,12 @@
   are read whole, each with its offset from the image layer.
 - A ``file`` input is what an earlier job stored with the image under that name.
 
+Each layer or path a role reads by name can instead be chosen in the job's dialog
+(a GIMP procedure argument, a Krita combo box): the role's :class:`Choice` entries
+(:func:`choices`) name the arguments, and :func:`collect` reads a chosen item in
+place of the named one. Where a role reads several paths of a kind (every
+``source...`` path), the chosen path is the only one of that kind.
+
 Each role is a handler registered in :data:`ROLES` (:func:`role`): its
 ``collect`` reads the host (through :class:`Host`) into the :class:`Request`,
 its ``convert`` (run in the core, with numpy) turns the request's values into
@@ -37,9 +43,9 @@ try:  # the core: the naming rules live below both the SVG reader and this layer
 except ImportError:  # a plug-in's copy of this package, with naming.py copied into it
     from .naming import PATH_ROLES, POINT_ROLES, SCRIBBLES_LAYER, is_named, path_role
 
-__all__ = ["PATH_ROLES", "POINT_ROLES", "ROLES", "SCRIBBLES_LAYER", "Host", "PlacedLayer",
-           "Role", "action_name", "check_params", "collect", "is_named", "path_role",
-           "procedure_name", "property_name", "role"]
+__all__ = ["CHOICE_KINDS", "PATH_ROLES", "POINT_ROLES", "ROLES", "SCRIBBLES_LAYER", "Choice",
+           "Host", "PlacedLayer", "Role", "action_name", "check_params", "choices", "collect",
+           "is_named", "path_role", "procedure_name", "property_name", "role"]
 
 
 
@@ -53,8 +59,8 @@ def action_name(job: Job) -> str:
     return "patina_" + job.name
 
 
-def property_name(param: Param) -> str:
-    """A parameter's name in hosts that spell with dashes: ``water-amount``."""
+def property_name(param: Param | Choice) -> str:
+    """A parameter's (or choice's) name in hosts that spell with dashes: ``water-amount``."""
     return param.name.replace("_", "-")
 
 
@@ -64,28 +70,38 @@ class Host(Protocol):
     def image(self) -> Raster:
         """The pixels of the layer the filter runs on."""
 
-    def layer(self, name: str) -> Raster | None:
+    def layer(self, name: str, item: object = None) -> Raster | None:
         """An RGBA raster of another layer over the image layer, None if there is none.
 
-        ``name`` is matched with case and surrounding spaces ignored.
+        ``name`` is matched with case and surrounding spaces ignored; ``item``, a
+        layer chosen in the dialog (the host's own object), is read instead when given
+        (:func:`collect` passes it only then: a host without choices need not take it).
         """
 
-    def layers(self, prefix: str) -> Sequence[tuple[str, Raster, tuple[int, int]]]:
+    def layers(self, prefix: str, item: object = None
+               ) -> Sequence[tuple[str, Raster, tuple[int, int]]]:
         """Every layer whose name starts with ``prefix`` (case ignored), bottom first.
 
         Each as (name, its own RGBA pixels, (x, y) of its top-left pixel relative
-        to the image layer's), never the image layer itself.
+        to the image layer's), never the image layer itself; only the chosen layer
+        ``item`` when given.
         """
 
     def region(self) -> Raster | None:
         """The selection as a one-channel mask over the image layer; None without selection."""
 
-    def paths(self) -> Sequence[tuple[str, list[list[float]], list[list[float]], bool]]:
+    def paths(self, item: object = None
+              ) -> Sequence[tuple[str, list[list[float]], list[list[float]], bool]]:
         """Every path stroke as (path name, polyline, anchors, closed), in image-layer pixels.
 
         The polyline follows the curve within a fraction of a pixel; the anchors
-        are the points the user placed.
+        are the points the user placed. With ``item``, a path chosen in the dialog,
+        only that path's strokes.
         """
+
+    def unusable(self, item: object) -> str:
+        """Why a chosen layer or path cannot be an input ("the layer the filter runs on");
+        empty when it can."""
 
     def file(self, name: str) -> bytes | None:
         """The bytes a job's ``file`` output stored with this image, None if none."""
@@ -121,25 +137,103 @@ class Role:
     """
 
     name: str
-    collect: Callable[[Input, Job, Host, Request], None]
+    collect: Callable[[Input, Job, Host, Request, Mapping[Choice, object]], None]
     convert: Callable[[Input, Request, Mapping[str, Any]], object]
+    choices: Callable[[Input], tuple[Choice, ...]]
+
+
+#: What a :class:`Choice` picks.
+CHOICE_KINDS = ("layer", "path")
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A layer or path the user may choose for an input instead of the one found by name.
+
+    Attributes
+    ----------
+    name : str
+        The argument's name (``scribbles_layer``, ``source_path``): GIMP's procedure
+        argument (spelt ``scribbles-layer``), a keyword of Krita's ``run``, a key of
+        :func:`collect`'s ``chosen``.
+    kind : str
+        One of :data:`CHOICE_KINDS`.
+    label : str
+        What a dialog shows: "Strokes layer".
+    by_name : str
+        What the input is when nothing is chosen: "the layer named scribbles".
+    path_role : str
+        For a ``paths`` input, the path role the chosen path takes (``source``).
+    """
+
+    name: str
+    kind: str
+    label: str
+    by_name: str
+    path_role: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in CHOICE_KINDS:
+            raise ValueError(f"Choice {self.name}: unknown kind {self.kind!r}")
+
+    @property
+    def empty_label(self) -> str:
+        """The label of a dialog whose empty choice means by name: "Strokes layer (empty:
+        the layer named scribbles)"."""
+        return f"{self.label} (empty: {self.by_name})"
+
+    @property
+    def help(self) -> str:
+        """One sentence for the tooltip."""
+        return (f"The {self.kind} to read, whatever its name; none: {self.by_name} "
+                "(a name the host matches with case and surrounding spaces ignored).")
 
 
 #: Every input role by name.
 ROLES: dict[str, Role] = {}
 
 
-def role(name: str, convert: Callable | None = None) -> Callable[[Callable], Callable]:
+def role(name: str, convert: Callable | None = None,
+         choices: Callable[[Input], tuple[Choice, ...]] | None = None
+         ) -> Callable[[Callable], Callable]:
     """Decorator: register the decorated ``collect`` function as the role ``name``.
 
-    ``convert`` defaults to the raster stored under the input's key.
+    ``convert`` defaults to the raster stored under the input's key; ``choices``
+    gives an input's :class:`Choice` entries (default: none, nothing to choose).
+    The handler is called as ``collect(item, job, host, request, chosen)``, with
+    ``chosen`` the host items picked for its choices (``{Choice: item}``, only those
+    picked).
     """
 
     def add(collect_fn: Callable) -> Callable:
-        ROLES[name] = Role(name, collect_fn, convert or _raster_value)
+        ROLES[name] = Role(name, collect_fn, convert or _raster_value, choices or _no_choice)
         return collect_fn
 
     return add
+
+
+def _no_choice(item: Input) -> tuple[Choice, ...]:
+    return ()
+
+
+def choices(job: Job) -> tuple[Choice, ...]:
+    """The layers and paths a dialog lets the user choose for ``job``, in input order.
+
+    Roles this copy of the module does not know have none (:func:`collect` names them).
+    """
+    return tuple(c for item in job.inputs if item.role in ROLES
+                 for c in ROLES[item.role].choices(item))
+
+
+def _ask(method: Callable, *args: object, item: object = None) -> Any:
+    """``method(*args)``, with ``item=item`` for a chosen item only: a host that lets
+    nothing be chosen need not take the argument."""
+    return method(*args) if item is None else method(*args, item=item)
+
+
+def _one(chosen: Mapping[Choice, object]) -> object:
+    """The item picked for a role with one choice, or None."""
+    return next(iter(chosen.values()), None)
 
 
 def _raster_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> object:
@@ -160,22 +254,36 @@ def how_to_draw(host: Host, what: str, name: str) -> str:
 
 
 @role("image")
-def _collect_image(item: Input, job: Job, host: Host, request: Request) -> None:
+def _collect_image(item: Input, job: Job, host: Host, request: Request,
+                   chosen: Mapping[Choice, object]) -> None:
     request.rasters[item.key] = host.image()
 
 
-@role("scribbles")
-def _collect_scribbles(item: Input, job: Job, host: Host, request: Request) -> None:
-    _collect_named_layer(SCRIBBLES_LAYER, "strokes", item, job, host, request)
+def _argument(name: str) -> str:
+    """An argument's name from a host name: ``exemplar points`` -> ``exemplar_points``."""
+    return name.strip().replace(" ", "_")
+
+
+def _scribbles_choice(item: Input) -> tuple[Choice, ...]:
+    return (Choice("scribbles_layer", "layer", "Strokes layer",
+                   f"the layer named {SCRIBBLES_LAYER}"),)
+
+
+@role("scribbles", choices=_scribbles_choice)
+def _collect_scribbles(item: Input, job: Job, host: Host, request: Request,
+                       chosen: Mapping[Choice, object]) -> None:
+    _collect_named_layer(SCRIBBLES_LAYER, "strokes", item, job, host, request, _one(chosen))
 
 
 def _collect_named_layer(name: str, what: str, item: Input, job: Job, host: Host,
-                         request: Request) -> None:
-    """The layer called ``name`` as ``item``'s raster; a clear message when it is required."""
-    layer = host.layer(name)
+                         request: Request, chosen: object) -> None:
+    """The chosen layer, else the one called ``name``, as ``item``'s raster; a clear message
+    when it is required and there is neither."""
+    layer = _ask(host.layer, name, item=chosen)
     if layer is None:
         if item.required:
-            raise _missing(job, item, f"add a layer named '{name}' and paint {what} on it.")
+            raise _missing(job, item, f"add a layer named '{name}' and paint {what} on it, "
+                                      "or choose the layer in the dialog.")
         return
     request.rasters[item.key] = layer
 
@@ -186,7 +294,8 @@ def _region_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> o
 
 
 @role("region", _region_value)
-def _collect_region(item: Input, job: Job, host: Host, request: Request) -> None:
+def _collect_region(item: Input, job: Job, host: Host, request: Request,
+                    chosen: Mapping[Choice, object]) -> None:
     region = host.region()
     if region is not None and region.is_zero():
         raise JobError(f"{job.label}: the selection does not cover any pixel of the layer; "
@@ -205,10 +314,25 @@ def _paths_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> ob
             for role, lines in request.paths.items() if role in item.path_roles}
 
 
-@role("paths", _paths_value)
-def _collect_paths(item: Input, job: Job, host: Host, request: Request) -> None:
-    for name, points, anchors, closed in host.paths():
-        kind = path_role(name)
+def _path_choices(item: Input) -> tuple[Choice, ...]:
+    """One path per path role: the chosen path is the only one of its role."""
+    return tuple(Choice(f"{kind}_path", "path", f"{kind.capitalize()} path",
+                        f"the path named {kind}" if kind in POINT_ROLES
+                        else f"the paths named {kind}...", path_role=kind)
+                 for kind in item.path_roles)
+
+
+@role("paths", _paths_value, _path_choices)
+def _collect_paths(item: Input, job: Job, host: Host, request: Request,
+                   chosen: Mapping[Choice, object]) -> None:
+    picked = {choice.path_role: path for choice, path in chosen.items()}
+    strokes = [(kind, points, anchors, closed)
+               for kind, path in picked.items()
+               for _, points, anchors, closed in _ask(host.paths, item=path)]
+    strokes += [(path_role(name), points, anchors, closed)
+                for name, points, anchors, closed in host.paths()
+                if path_role(name) not in picked]
+    for kind, points, anchors, closed in strokes:
         if kind not in item.path_roles:
             continue
         if kind in POINT_ROLES:
@@ -219,10 +343,15 @@ def _collect_paths(item: Input, job: Job, host: Host, request: Request) -> None:
             if closed and line[0] != line[-1]:
                 line.append(list(line[0]))
             request.paths.setdefault(kind, []).append(line)
-    for kind in item.required_paths:
-        if kind not in request.paths:
-            raise _missing(job, item, f"{how_to_draw(host, 'a path', kind)} (or '{kind} 1', "
-                                      f"'{kind} 2', ...).")
+    problems = [f"{job.label}: the {choice.label.lower()} chosen has no line of two points or "
+                f"more; draw one, or choose none for {choice.by_name}."
+                for choice in chosen if choice.path_role not in request.paths]
+    problems += [str(_missing(job, item, f"{how_to_draw(host, 'a path', kind)} (or '{kind} 1', "
+                                         f"'{kind} 2', ...), or choose it in the dialog."))
+                 for kind in item.required_paths
+                 if kind not in request.paths and kind not in picked]
+    if problems:
+        raise JobError(" Also, ".join(problems))
 
 
 def _points_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> object:
@@ -232,17 +361,28 @@ def _points_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> o
     return None if points is None else np.asarray(points, dtype=np.float64).reshape(2, 2)
 
 
-@role("point_pair", _points_value)
-def _collect_point_pair(item: Input, job: Job, host: Host, request: Request) -> None:
-    anchors = [[float(x), float(y)] for name, _, points, _ in host.paths()
-               if is_named(name, item.name) for x, y in points]
-    if not anchors:
+def _point_choice(item: Input) -> tuple[Choice, ...]:
+    return (Choice(f"{_argument(item.name)}_path", "path", f"{item.name.capitalize()} path",
+                   f"the path named {item.name}"),)
+
+
+@role("point_pair", _points_value, _point_choice)
+def _collect_point_pair(item: Input, job: Job, host: Host, request: Request,
+                        chosen: Mapping[Choice, object]) -> None:
+    choice, path = next(iter(chosen.items()), (None, None))
+    strokes = _ask(host.paths, item=path)
+    if path is None:
+        strokes = [s for s in strokes if is_named(s[0], item.name)]
+    anchors = [[float(x), float(y)] for _, _, points, _ in strokes for x, y in points]
+    if not anchors and path is None:
         if item.required:
             raise _missing(job, item,
-                           f"{how_to_draw(host, 'a path of two points', item.name)}.")
+                           f"{how_to_draw(host, 'a path of two points', item.name)}, or choose "
+                           "it in the dialog.")
         return
     if len(anchors) != 2:
-        raise JobError(f"{job.label}: the path '{item.name}' must have exactly two points "
+        which = f"path '{item.name}'" if path is None else f"{choice.label.lower()} chosen"
+        raise JobError(f"{job.label}: the {which} must have exactly two points "
                        f"({item.help}); it has {len(anchors)}.")
     request.values[item.key] = anchors
 
@@ -259,9 +399,15 @@ def _mask_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> obj
     return alpha.copy()     # strokes on transparency: the paint's coverage
 
 
-@role("mask_layer", _mask_value)
-def _collect_mask_layer(item: Input, job: Job, host: Host, request: Request) -> None:
-    _collect_named_layer(item.name, "the mask", item, job, host, request)
+def _layer_choice(item: Input) -> tuple[Choice, ...]:
+    return (Choice(f"{_argument(item.name)}_layer", "layer", f"{item.name.capitalize()} layer",
+                   f"the layer named {item.name}"),)
+
+
+@role("mask_layer", _mask_value, _layer_choice)
+def _collect_mask_layer(item: Input, job: Job, host: Host, request: Request,
+                        chosen: Mapping[Choice, object]) -> None:
+    _collect_named_layer(item.name, "the mask", item, job, host, request, _one(chosen))
 
 
 def _layers_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> object:
@@ -270,12 +416,18 @@ def _layers_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> o
             for i, entry in enumerate(listed)]
 
 
-@role("layers_by_prefix", _layers_value)
-def _collect_layers(item: Input, job: Job, host: Host, request: Request) -> None:
-    found = list(host.layers(item.name))
+def _prefix_choice(item: Input) -> tuple[Choice, ...]:
+    return (Choice(f"{_argument(item.name)}_layer", "layer", f"{item.name.capitalize()} layer",
+                   f"the layers named {item.name}..."),)
+
+
+@role("layers_by_prefix", _layers_value, _prefix_choice)
+def _collect_layers(item: Input, job: Job, host: Host, request: Request,
+                    chosen: Mapping[Choice, object]) -> None:
+    found = list(_ask(host.layers, item.name, item=_one(chosen)))
     if not found and item.required:
         raise _missing(job, item, f"add at least one layer whose name starts with "
-                                  f"'{item.name}'.")
+                                  f"'{item.name}', or choose one in the dialog.")
     listed = []
     for i, (name, raster, (x, y)) in enumerate(found):
         request.rasters[f"{item.key}/{i}"] = raster
@@ -293,7 +445,8 @@ def _file_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> obj
 
 
 @role("file", _file_value)
-def _collect_file(item: Input, job: Job, host: Host, request: Request) -> None:
+def _collect_file(item: Input, job: Job, host: Host, request: Request,
+                  chosen: Mapping[Choice, object]) -> None:
     data = host.file(item.name)
     if data is None:
         if item.required:
@@ -363,7 +516,7 @@ def check_params(job: Job, values: Mapping[str, object]) -> dict[str, object]:
 
 
 def collect(job: Job | str, host: Host, params: Mapping[str, object] | None = None, *,
-            document: str = "") -> Request:
+            document: str = "", chosen: Mapping[str, object] | None = None) -> Request:
     """Gather a job's inputs from a host, by the conventions above.
 
     Parameters
@@ -377,15 +530,24 @@ def collect(job: Job | str, host: Host, params: Mapping[str, object] | None = No
     document : str
         Identifies the image (and layer) across runs, so a job can keep a session
         there (see :mod:`patina.hosts.run`); empty: no session.
+    chosen : mapping, optional
+        The layers and paths chosen in the dialog, by :class:`Choice` name (the
+        host's own objects; None or absent: the one found by name).
 
     Raises
     ------
     JobError
         A required input is missing (no ``scribbles`` layer, no path of a required
-        role), the selection does not touch the layer, or a parameter is wrong.
+        role), a chosen item cannot serve (the layer the job runs on, a two-point
+        path with another number of points), the selection does not touch the
+        layer, or a parameter is wrong.
     """
     job = get_job(job) if isinstance(job, str) else job
     request = Request(job.name, check_params(job, params or {}), document=document)
+    chosen = {name: item for name, item in (chosen or {}).items() if item is not None}
+    unknown = set(chosen) - {c.name for c in choices(job)}
+    if unknown:
+        raise JobError(f"{job.label}: nothing to choose called {', '.join(sorted(unknown))}")
     # Every missing input is named in the one message, not one per attempt at OK.
     missing = []
     for item in job.inputs:
@@ -393,8 +555,15 @@ def collect(job: Job | str, host: Host, params: Mapping[str, object] | None = No
         if handler is None:
             raise JobError(f"{job.label}: this plug-in does not know the input role "
                            f"{item.role!r}; install the plug-in again from this Patina")
+        picked = {c: chosen[c.name] for c in handler.choices(item) if c.name in chosen}
         try:
-            handler.collect(item, job, host, request)
+            for choice, thing in picked.items():
+                why = host.unusable(thing)
+                if why:
+                    raise JobError(f"{job.label}: the {choice.label.lower()} chosen is {why}; "
+                                   f"choose another {choice.kind}, or none for "
+                                   f"{choice.by_name}.")
+            handler.collect(item, job, host, request, picked)
         except JobError as err:
             missing.append(str(err))
     if missing:
