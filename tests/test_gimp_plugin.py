@@ -123,7 +123,7 @@ def report(gimp):
     import gimp_cases as cases
 
     found = [*cases.stains_cases(list(cases.PRECISIONS)), *cases.propagation_cases(),
-             *cases.session_cases(), *cases.weathering_cases()]
+             *cases.session_cases(), *cases.weathering_cases(), *cases.choice_cases()]
     for case in found:
         case["mode"] = "in-process"
     return {"mode": "in-process", "cases": found}
@@ -287,3 +287,66 @@ def test_bridge_mode_gives_the_core_result(gimp, plugin, tmp_path, monkeypatch):
     assert found["source_unchanged"] and found["layers_added"] == 1, found
     assert broken[0] == "calling-error"
     assert broken[1].startswith("cannot start the Patina bridge '/no/python'"), broken
+
+
+def test_each_layer_and_path_a_job_reads_is_an_argument(gimp):
+    """Layer and path arguments (none_ok: empty reads the one named as before), before the
+    parameters, labelled with what empty means."""
+    from patina.hosts import choices
+
+    procedures = gimp.get_pdb().procedures
+    for job in JOBS.values():
+        procedure = procedures[procedure_name(job)]
+        config = procedure.create_config()
+        names = [property_name(c) for c in choices(job)]
+        assert list(procedure.arguments)[:len(names)] == names, job.name
+        for choice in choices(job):
+            name = property_name(choice)
+            assert procedure.arguments[name][0] == choice.kind
+            assert procedure.labels[name] == choice.empty_label
+            assert config.get_property(name) is None
+    segment = procedures["patina-segment"]
+    assert segment.labels["scribbles-layer"] == "Strokes layer (empty: the layer named scribbles)"
+    stains = procedures["patina-water-stains"]
+    assert [stains.labels[n] for n in ("source-path", "terminal-path", "mesh-path")] == [
+        "Source path (empty: the paths named source...)",
+        "Terminal path (empty: the paths named terminal...)",
+        "Mesh path (empty: the path named mesh)"]
+    with pytest.raises(TypeError, match="expected a Layer"):
+        segment.create_config().set_property("scribbles-layer", "scribbles")
+
+
+def test_a_chosen_layer_is_used_and_empty_is_the_named_one(gimp):
+    """Two stroke layers: the chosen one's strokes make the regions whatever its name; left
+    empty, the layer named scribbles does, as before the argument."""
+    import gimp_cases as cases
+
+    def regions(image, layer, **chosen):
+        status, message, _ = cases.run("patina-segment", image, layer, method="ip",
+                                       seed=cases.SEED, **chosen)
+        assert status == "success", message
+        new = image.get_layers()[image.get_layers().index(layer) - 1]
+        found = cases.read(new, channels=4)
+        image.remove_layer(new)
+        return found
+
+    image, layer = cases.scribbled_image()
+    other = cases.add_scribbles(image, [(6, 4, 10, 3, cases.BLUE), (30, 24, 10, 4, cases.GREEN)])
+    other.set_name("other strokes")
+    named = next(la for la in image.get_layers() if la.get_name() == "scribbles")
+    source = cases.read(layer)[..., :3]
+    for strokes, chosen in ((named, {}), (named, {"scribbles_layer": None}),
+                            (other, {"scribbles_layer": other})):
+        want = patina.segment(source, cases.scribbles_over(image, layer, strokes.get_name()),
+                              method="ip", seed=cases.SEED).label_image()
+        got = regions(image, layer, **chosen)
+        assert np.abs(got[..., :3] - want).max() <= 1 / 255 + 1e-6, (strokes.get_name(), chosen)
+
+
+def test_the_report_has_the_chosen_input_cases(report):
+    found = {c["name"]: c for c in report["cases"]}
+    for name in ("segment with a chosen strokes layer", "water-stains with a chosen source path",
+                 "weather with a chosen path"):
+        assert found[name]["status"] == "success", found[name]
+        assert found[name]["max_difference"] <= found[name]["tolerance"], found[name]
+    assert found["segment with the photograph chosen as its strokes"]["status"] == "calling-error"

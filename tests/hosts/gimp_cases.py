@@ -112,9 +112,10 @@ def add_scribbles(image, strokes, offset=(0, 0), size=None):
     return layer
 
 
-def scribbles_over(image, layer):
-    """The scribbles as the core sees them: RGBA over the photo layer (transparent outside)."""
-    strokes = next(la for la in image.get_layers() if la.get_name() == "scribbles")
+def scribbles_over(image, layer, name="scribbles"):
+    """The strokes of the layer ``name`` as the core sees them: RGBA over the photo layer
+    (transparent outside)."""
+    strokes = next(la for la in image.get_layers() if la.get_name() == name)
     _, sx, sy = strokes.get_offsets()
     _, lx, ly = layer.get_offsets()
     return read(strokes, lx - sx, ly - sy, layer.get_width(), layer.get_height(), 4)
@@ -867,8 +868,52 @@ def weathering_cases(precisions=("U8_NON_LINEAR", "U16_PERCEPTUAL", "FLOAT_LINEA
                        image, layer, "expected a sample inside the region of interest")
 
 
+def choice_cases():
+    """Layers and paths chosen as the procedures' arguments, whatever their names; decoys with
+    the roles' names are there to be ignored."""
+    image, layer = scribbled_image()
+    strokes_layer = next(la for la in image.get_layers() if la.get_name() == "scribbles")
+    strokes_layer.set_name("my strokes")
+    strokes = scribbles_over(image, layer, "my strokes")
+    add_scribbles(image, [(2, 2, 40, 20, RED)])  # a decoy named scribbles: one colour
+    image.set_selected_layers([layer])
+    yield success_case(
+        "segment with a chosen strokes layer", "patina-segment", image, layer,
+        lambda s: (with_alpha(patina.segment(s[..., :3], strokes, method="ip",
+                                             seed=SEED).label_image(), s), None),
+        layer_name="Patina regions", method="ip", seed=SEED, scribbles_layer=strokes_layer)
+    image, layer, paths, drawn = stains_image("U8_NON_LINEAR")
+    ox, oy = layer.get_offsets()[1:]
+    drip_points = [(ox + 10, oy + 6), (ox + 30, oy + 8)]
+    drip = add_path(image, "drip", drip_points)
+    yield success_case(
+        "water-stains with a chosen source path", "patina-water-stains", image, layer,
+        stains_reference(layer, (drip, paths[1]), (drip_points, drawn[1])),
+        layer_name="Patina water stains", water_amount=80.0, seed=SEED, color=STAIN,
+        source_path=drip)
+    image, layer, mask = weathering_image(path=False)
+    ox, oy = layer.get_offsets()[1:]
+    points = add_path(image, "gear points", [(ox + GEAR_LEAST[0], oy + GEAR_LEAST[1]),
+                                             (ox + GEAR_MOST[0], oy + GEAR_MOST[1])])
+    yield success_case(
+        "weather with a chosen path", "patina-weather", image, layer,
+        lambda s: (patina.weather(s, mask, GEAR_LEAST, GEAR_MOST, amount=0.8,
+                                  seed=SEED).image, None),
+        layer_name="Patina weathered", amount=0.8, seed=SEED, weathering_path=points)
+    # bad choices
+    image, layer = scribbled_image()
+    yield failure_case("segment with the photograph chosen as its strokes", "patina-segment",
+                       image, layer, "the strokes layer chosen is the layer the filter runs on",
+                       scribbles_layer=layer)
+    image, layer, _ = weathering_image()
+    three = add_path(image, "three", [(10, 10), (20, 20), (30, 10)])
+    yield failure_case("weather with a chosen path of three points", "patina-weather", image,
+                       layer, "the weathering path chosen must have exactly two points",
+                       weathering_path=three)
+
+
 def main(out_path, mode, groups=("mode", "probe", "stains", "propagation", "session",
-                                 "reflection", "weathering"), precisions=None):
+                                 "reflection", "weathering", "choice"), precisions=None):
     global LAYERS_DIR
     LAYERS_DIR = out_path.removesuffix(".json") + "-layers"
     cases = []
@@ -877,7 +922,7 @@ def main(out_path, mode, groups=("mode", "probe", "stains", "propagation", "sess
     generators = {"mode": lambda: mode_cases(mode), "stains": lambda: stains_cases(precisions),
                   "propagation": propagation_cases, "probe": probe_cases,
                   "session": session_cases, "reflection": reflection_cases,
-                  "weathering": weathering_cases}
+                  "weathering": weathering_cases, "choice": choice_cases}
     for group in groups:
         iterator = generators[group]()
         while True:

@@ -5,7 +5,9 @@ This file only moves pixels, paths, the selection and files kept with the
 image between GIMP and ``patina.hosts``: every procedure, argument and dialog
 is generated from the job table next to it (``patina_hosts/jobs.json``,
 written with the standard-library part of ``patina.hosts`` by ``patina
-install-plugin gimp`` from the installed core).
+install-plugin gimp`` from the installed core). The layers and paths a job reads
+are arguments of layer and path type (``hosts.choices``), empty for the one found
+by name.
 
 GIMP starts a plug-in process per run, so the jobs run in one session
 process per GIMP (``python -m patina.hosts.server --serve --socket``), started by
@@ -173,8 +175,8 @@ class GimpHost:
         return [la for la in self._all_layers(self.gimp_image.get_layers())
                 if la.get_name().strip().lower() == name.lower()]
 
-    def layer(self, name):
-        found = self._named(name)
+    def layer(self, name, item=None):
+        found = [item] if item is not None else self._named(name)
         if not found:
             return None
         if found[0] == self.gimp_layer:
@@ -184,10 +186,11 @@ class GimpHost:
         return _read(found[0], self.x - lx, self.y - ly, self.width, self.height, 4,
                      self._native_of(found[0]))
 
-    def layers(self, prefix):
-        found = [la for la in self._all_layers(self.gimp_image.get_layers())
-                 if not la.is_group() and la != self.gimp_layer
-                 and hosts.is_named(la.get_name(), prefix)]
+    def layers(self, prefix, item=None):
+        found = [item] if item is not None else [
+            la for la in self._all_layers(self.gimp_image.get_layers())
+            if not la.is_group() and la != self.gimp_layer
+            and hosts.is_named(la.get_name(), prefix)]
         placed = []
         for la in reversed(found):  # GIMP lists the top first
             _, lx, ly = la.get_offsets()
@@ -195,6 +198,14 @@ class GimpHost:
                                                 self._native_of(la)),
                            (lx - self.x, ly - self.y)))
         return placed
+
+    def unusable(self, item):
+        # The dialog's choosers offer the items of every open image.
+        if item.get_image().get_id() != self.gimp_image.get_id():
+            return f"'{item.get_name()}' of another image"
+        if item.get_id() == self.gimp_layer.get_id():
+            return "the layer the filter runs on"
+        return ""
 
     def _native_of(self, layer):
         """:attr:`native` for a layer read as RGBA: only one with alpha is stored so."""
@@ -209,9 +220,9 @@ class GimpHost:
             return None
         return _read(self.gimp_image.get_selection(), self.x, self.y, self.width, self.height, 1)
 
-    def paths(self):
+    def paths(self, item=None):
         strokes = []
-        for path in self.gimp_image.get_paths():
+        for path in [item] if item is not None else self.gimp_image.get_paths():
             for stroke in path.get_strokes():
                 coords, closed = path.stroke_interpolate(stroke, 0.2)
                 _, control, _ = path.stroke_get_points(stroke)
@@ -373,6 +384,11 @@ class Patina(Gimp.PlugIn):
         needs = "; ".join(f"{i.role}: {i.help}" for i in job.inputs)
         procedure.set_documentation(job.label, f"{job.help} Inputs: {needs}.", name)
         procedure.set_attribution("Patina contributors", "GPL-3.0-or-later", "2026")
+        for choice in hosts.choices(job):  # the inputs first, as the dialog shows them
+            add = (procedure.add_layer_argument if choice.kind == "layer"
+                   else procedure.add_path_argument)
+            add(hosts.property_name(choice), choice.empty_label, choice.help, True,  # none_ok
+                GObject.ParamFlags.READWRITE)
         for param in job.params:
             _add_argument(procedure, param)
         return procedure
@@ -399,7 +415,9 @@ class Patina(Gimp.PlugIn):
         layer = drawables[0]
         host = GimpHost(image, layer)
         try:
-            request = hosts.collect(job, host, _params(job, config),
+            chosen = {c.name: config.get_property(hosts.property_name(c))
+                      for c in hosts.choices(job)}
+            request = hosts.collect(job, host, _params(job, config), chosen=chosen,
                                     document=f"gimp-image-{image.get_id()}-{layer.get_id()}")
             # the new layers are RGBA at the image's precision: written as they come
             request.layer_dtype, request.layer_alpha = host.native or "<f4", True

@@ -280,6 +280,7 @@ class Path:
     def __init__(self, image: Image, name: str):
         self.image, self._name, self._strokes = image, name, {}
         self._visible = False
+        self._id = next(_IDS)
 
     @classmethod
     def new(cls, image: Image, name: str) -> Path:
@@ -287,6 +288,12 @@ class Path:
 
     def get_name(self) -> str:
         return self._name
+
+    def get_image(self) -> Image:
+        return self.image
+
+    def get_id(self) -> int:
+        return self._id
 
     def set_visible(self, visible: bool) -> None:
         self._visible = bool(visible)
@@ -599,6 +606,7 @@ class ImageProcedure:
     def __init__(self, plugin, name: str, proc_type: PDBProcType, run_func, run_data):
         self.plugin, self._name, self._run, self._data = plugin, name, run_func, run_data
         self.arguments: dict[str, tuple[str, object, object]] = {}
+        self.labels: dict[str, str] = {}  # each argument's nick: its label in the dialog
         self.menu_label, self.menu_paths, self.image_types = "", [], ""
         self.documentation: tuple[str, str, str] = ("", "", "")
 
@@ -627,32 +635,39 @@ class ImageProcedure:
     def set_attribution(self, authors: str, copyright_: str, date: str) -> None:
         pass
 
-    def _add(self, name: str, kind: str, default, check) -> None:
+    def _add(self, name: str, nick: str, kind: str, default, check) -> None:
         if name in self.arguments:
             raise ValueError(f"argument {name!r} added twice")
         check(default)
         self.arguments[name] = (kind, default, check)
+        self.labels[name] = nick
 
     def add_double_argument(self, name, nick, blurb, low, high, default, flags) -> None:
-        self._add(name, "double", float(default), _range(name, low, high, float))
+        self._add(name, nick, "double", float(default), _range(name, low, high, float))
 
     def add_int_argument(self, name, nick, blurb, low, high, default, flags) -> None:
-        self._add(name, "int", int(default), _range(name, low, high, int))
+        self._add(name, nick, "int", int(default), _range(name, low, high, int))
 
     def add_boolean_argument(self, name, nick, blurb, default, flags) -> None:
-        self._add(name, "boolean", bool(default), _kind(name, bool))
+        self._add(name, nick, "boolean", bool(default), _kind(name, bool))
 
     def add_string_argument(self, name, nick, blurb, default, flags) -> None:
-        self._add(name, "string", default, _kind(name, str))
+        self._add(name, nick, "string", default, _kind(name, str))
 
     def add_choice_argument(self, name, nick, blurb, choice: Choice, default, flags) -> None:
         def check(value):
             if value not in choice.nicks:
                 raise ValueError(f"{name}: {value!r} is not one of {choice.nicks}")
-        self._add(name, "choice", default, check)
+        self._add(name, nick, "choice", default, check)
 
     def add_color_argument(self, name, nick, blurb, has_alpha, default, flags) -> None:
-        self._add(name, "color", default, _kind(name, Gegl.Color))
+        self._add(name, nick, "color", default, _kind(name, Gegl.Color))
+
+    def add_layer_argument(self, name, nick, blurb, none_ok, flags) -> None:
+        self._add(name, nick, "layer", None, _item(name, Layer, none_ok))
+
+    def add_path_argument(self, name, nick, blurb, none_ok, flags) -> None:
+        self._add(name, nick, "path", None, _item(name, Path, none_ok))
 
     def create_config(self) -> ProcedureConfig:
         return ProcedureConfig(self)
@@ -683,6 +698,16 @@ def _kind(name, kind):
     def check(value):
         if not isinstance(value, kind):
             raise TypeError(f"{name}: expected {kind.__name__}, got {value!r}")
+    return check
+
+
+def _item(name, kind, none_ok):
+    """A layer or path argument: an item of that type, or None where ``none_ok``."""
+    def check(value):
+        if value is None and none_ok:
+            return
+        if not isinstance(value, kind):
+            raise TypeError(f"{name}: expected a {kind.__name__}, got {value!r}")
     return check
 
 
