@@ -213,16 +213,12 @@ def test_interactive_run_shows_the_dialog_and_cancel_changes_nothing(gimp):
     image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
     before = cases.state(image)
     procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
-    config = procedure.create_config()
-    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
-    config.set_property("image", image)
-    config.set_core_object_array("drawables", [layer])
     GimpUi.ANSWER = False  # the user presses Cancel
     try:
-        values = procedure.run(config)
+        status = _run_interactive(gimp, procedure, image, layer)
     finally:
         GimpUi.ANSWER = True
-    assert values.index(0).value_nick == "cancel"
+    assert status == "cancel"
     assert GimpUi.SHOWN[-1] == "Patina: Water Stains"
     assert cases.state(image) == before
 
@@ -235,13 +231,9 @@ def test_a_switch_greys_the_parameters_it_leaves_unused(gimp):
 
     image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
     procedure = gimp.get_pdb().lookup_procedure("patina-reflection-matte")
-    config = procedure.create_config()
-    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
-    config.set_property("image", image)
-    config.set_core_object_array("drawables", [layer])
     GimpUi.ANSWER, GimpUi.BOUND[:] = False, []
     try:
-        procedure.run(config)
+        _run_interactive(gimp, procedure, image, layer)
     finally:
         GimpUi.ANSWER = True
     assert sorted(GimpUi.BOUND) == [
@@ -350,3 +342,66 @@ def test_the_report_has_the_chosen_input_cases(report):
         assert found[name]["status"] == "success", found[name]
         assert found[name]["max_difference"] <= found[name]["tolerance"], found[name]
     assert found["segment with the photograph chosen as its strokes"]["status"] == "calling-error"
+
+
+def test_the_dialog_has_a_combo_box_per_path_argument(gimp):
+    """GIMP 3.0's dialog has no widget for a path argument: the plug-in's own combo boxes
+    list the image's paths, "(by name)" first; the path picked there is the one the run reads."""
+    import gimp_cases as cases
+    from gi.repository import GimpUi
+
+    image, layer, paths, drawn = cases.stains_image("U8_NON_LINEAR")
+    ox, oy = layer.get_offsets()[1:]
+    drip_points = [(ox + 10, oy + 6), (ox + 30, oy + 8)]
+    drip = cases.add_path(image, "drip", drip_points)
+    procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
+
+    def pick(dialog):  # the user picks "drip" as the source path
+        (grid,) = dialog.get_content_area().children
+        label, combo = grid.rows()[0]
+        assert label.text == "Source path (empty: the paths named source...)"
+        assert combo.items == [("", "(by name)")] + [(str(p.get_id()), p.get_name())
+                                                    for p in image.get_paths()]
+        assert combo.get_active_id() == ""
+        combo.set_active_id(str(drip.get_id()))
+
+    GimpUi.USER = pick
+    try:
+        status = _run_interactive(gimp, procedure, image, layer, water_amount=80.0,
+                                  seed=cases.SEED, color=cases.STAIN)
+    finally:
+        GimpUi.USER = None
+    dialog = GimpUi.DIALOGS[-1]
+    assert [label.text for label, _ in dialog.get_content_area().children[0].rows()] == [
+        "Source path (empty: the paths named source...)",
+        "Terminal path (empty: the paths named terminal...)",
+        "Mesh path (empty: the path named mesh)"]
+    assert "source-path" not in dialog.filled and "water-amount" in dialog.filled
+    assert status == "success"
+    new = image.get_layers()[image.get_layers().index(layer) - 1]
+    source = cases.read(layer)
+    want, _ = cases.stains_reference(layer, (drip, paths[1]), (drip_points, drawn[1]))(source)
+    got = cases.read(new, channels=4)
+    assert cases.difference(got, cases.with_alpha(want[..., :3], want), "U8_NON_LINEAR") \
+        <= 1 / 255 + 1e-6
+    # the next run's dialog shows the last run's path
+    GimpUi.ANSWER = False
+    try:
+        _run_interactive(gimp, procedure, image, layer, config=dialog.config)
+    finally:
+        GimpUi.ANSWER = True
+    source_combo = GimpUi.DIALOGS[-1].get_content_area().children[0].rows()[0][1]
+    assert source_combo.get_active_id() == str(drip.get_id())
+
+
+def _run_interactive(gimp, procedure, image, layer, config=None, **params):
+    """Run ``procedure`` as the menu does (its dialog first); the status's nick."""
+    import gimp_cases as cases
+
+    config = config or procedure.create_config()
+    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    for key, value in params.items():
+        config.set_property(key.replace("_", "-"), cases.color(value) if key == "color" else value)
+    return procedure.run(config).index(0).value_nick

@@ -7,9 +7,10 @@
 - :func:`cancel_case`: a long segmentation on a displayed image, started when the
   driver creates ``go_path`` (it first takes a screenshot of the idle window), for the driver to
   cancel from the status bar.
-- :func:`dialog_case`: open an image with a ``scribbles`` layer and ``source``/``terminal``
-  paths and run ``patina-water-stains`` interactively, so its dialog shows for the
-  screenshot.
+- :func:`dialog_case`: open an image with a ``scribbles`` layer (and one more layer of
+  strokes) and ``source``/``terminal`` paths and run a procedure (``patina-water-stains``)
+  interactively, so its dialog shows for the screenshot; it first reports which widget
+  GIMP's procedure dialog makes for each of the procedure's layer arguments.
 """
 
 import json
@@ -51,17 +52,22 @@ def undo_case(out_path, ready_path):
         json.dump(report, f)
 
 
-def dialog_case(ready_path, procedure_name="patina-water-stains"):
+def dialog_case(ready_path, procedure_name="patina-water-stains", widgets_path=None):
     image, layer = cases.make_image("cement_blocks", (640, 480), (640, 480), (0, 0))
     for name, points in (("source", [(120, 90), (520, 90)]),
                          ("terminal", [(60, 400), (600, 400)])):
         cases.add_path(image, name, points).set_visible(True)
+    cases.add_scribbles(image, [(80, 60, 200, 12, cases.RED), (300, 300, 160, 16, cases.BLUE)])
+    cases.add_scribbles(image, [(100, 200, 300, 12, cases.GREEN)]).set_name("more strokes")
     image.set_selected_layers([layer])
+    procedure = Gimp.get_pdb().lookup_procedure(procedure_name)
+    if widgets_path is not None:
+        with open(widgets_path, "w") as f:
+            json.dump(layer_widgets(procedure), f)
     Gimp.Display.new(image)
     Gimp.displays_flush()
     with open(ready_path, "w") as f:
         f.write("ready")
-    procedure = Gimp.get_pdb().lookup_procedure(procedure_name)
     config = procedure.create_config()
     config.set_property("run-mode", Gimp.RunMode.INTERACTIVE)
     config.set_property("image", image)
@@ -69,6 +75,23 @@ def dialog_case(ready_path, procedure_name="patina-water-stains"):
     if procedure_name == "patina-water-stains":
         config.set_property("color", cases.color(cases.STAIN))  # GIMP 3.0 sends callers black
     procedure.run(config)
+
+
+def layer_widgets(procedure):
+    """``{argument: widget type}`` of the widgets GIMP's procedure dialog makes for the layer
+    arguments of ``procedure`` (as the plug-in registered them in the PDB)."""
+    import gi
+
+    gi.require_version("GimpUi", "3.0")
+    from gi.repository import GimpUi, GObject
+
+    GimpUi.init("patina-dialog-widgets")
+    dialog = GimpUi.ProcedureDialog.new(procedure, procedure.create_config(), "widgets")
+    names = [arg.name for arg in procedure.get_arguments()
+             if arg.value_type.name == "GimpLayer"]
+    found = {name: type(dialog.get_widget(name, GObject.TYPE_NONE)).__name__ for name in names}
+    dialog.destroy()
+    return found
 
 
 def cancel_case(out_path, ready_path, go_path):

@@ -136,3 +136,30 @@ def test_a_dialog_with_switches_opens(root):
         display.key(dialog, "Escape")
     log = root.host_path(GIMP_LOG).read_text(errors="replace")
     assert "Traceback" not in log, log[-4000:]
+
+
+@pytest.mark.parametrize("procedure, title", [
+    ("patina-segment", "Patina: Segment by Scribbles"),
+    ("patina-water-stains", "Patina: Water Stains")])
+def test_a_dialog_shows_the_layers_and_paths_it_reads(root, procedure, title):
+    """Segment's dialog has a layer chooser for its strokes (GIMP's procedure dialog makes a
+    DrawableChooser for the layer argument); Water Stains' has its path combo boxes (GIMP
+    3.0 has no widget for a path argument); GIMP made a widget for every argument the
+    plug-in's dialog asked for. PATINA_GIMP_DIALOG_SHOTS names a folder (in the root) for
+    the screenshots."""
+    ready, widgets = "/tmp/patina-ui-ready", "/tmp/patina-ui-widgets.json"
+    root.host_path(widgets).unlink(missing_ok=True)
+    code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', '{procedure}', '{widgets}')"
+    with gimp_ui(root, code, ready) as display:
+        dialog = display.window(title, timeout=90)
+        display.settled()
+        shots = os.environ.get("PATINA_GIMP_DIALOG_SHOTS")
+        if shots:
+            display.run("scrot", "-o", f"{shots}/{procedure}.png")
+        display.key(dialog, "Escape")
+    log = root.host_path(GIMP_LOG).read_text(errors="replace")
+    assert "Traceback" not in log, log[-4000:]
+    assert "non supported type" not in log, log[-4000:]
+    found = json.loads(root.host_path(widgets).read_text())
+    if procedure == "patina-segment":
+        assert found == {"scribbles-layer": "DrawableChooser"}

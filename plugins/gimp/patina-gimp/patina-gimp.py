@@ -362,6 +362,47 @@ def _select(image, host, mask):
     selection.update(0, 0, iw, ih)
 
 
+def _add_path_combos(dialog, config, image, job):
+    """A combo box of the image's paths for each path argument of ``job``, at the top of
+    ``dialog``; "(by name)" (None) first, the config's path (last run's) shown when it is
+    one of this image's."""
+    gi.require_version("Gtk", "3.0")
+    from gi.repository import Gtk
+
+    paths = {str(path.get_id()): path for path in image.get_paths()}
+    grid = Gtk.Grid()
+    grid.set_row_spacing(6)
+    grid.set_column_spacing(12)
+    row = 0
+    for choice in hosts.choices(job):
+        if choice.kind != "path":
+            continue
+        name = hosts.property_name(choice)
+        combo = Gtk.ComboBoxText()
+        combo.append("", "(by name)")
+        for key, path in paths.items():
+            combo.append(key, path.get_name())
+        last = config.get_property(name)
+        key = str(last.get_id()) if last is not None else ""
+        if key not in paths:
+            key = ""
+            config.set_property(name, None)
+        combo.set_active_id(key)
+        combo.set_tooltip_text(choice.help)
+        combo.connect("changed", lambda box, name=name: config.set_property(
+            name, paths.get(box.get_active_id() or "")))
+        label = Gtk.Label(label=choice.empty_label)
+        label.set_xalign(0.0)
+        grid.attach(label, 0, row, 1, 1)
+        grid.attach(combo, 1, row, 1, 1)
+        row += 1
+    if row:
+        content = dialog.get_content_area()
+        content.pack_start(grid, False, False, 0)
+        content.reorder_child(grid, 0)
+        grid.show_all()
+
+
 def _failure(procedure, status, message):
     return procedure.new_return_values(status, GLib.Error(message))
 
@@ -400,7 +441,11 @@ class Patina(Gimp.PlugIn):
 
             GimpUi.init(procedure.get_name())
             dialog = GimpUi.ProcedureDialog.new(procedure, config, f"Patina: {job.label}")
-            dialog.fill(None)
+            # GIMP 3.0's dialog has a chooser for a layer but no widget for a path: the
+            # path arguments get combo boxes of their own, above the rest.
+            dialog.fill([hosts.property_name(c) for c in hosts.choices(job) if c.kind != "path"]
+                        + [hosts.property_name(p) for p in job.params])
+            _add_path_combos(dialog, config, image, job)
             for param in job.params:  # greyed while its switch makes it unused
                 if param.unless:
                     dialog.set_sensitive(hosts.property_name(param), True, config,
