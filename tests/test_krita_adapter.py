@@ -284,3 +284,83 @@ def test_several_layers_go_in_as_one_group_one_undo_step():
     assert [n.name() for n in added] == [name for name, _ in layers]
     assert [stored(n)[0, 0, 0] for n in added] == pytest.approx([0.25, 0.5, 0.75], abs=1 / 255)
     assert doc.annotation("patina-reflection matte") == b"\x93NUMPY"
+
+
+def _paint_layer(doc, name, strokes, below=None):
+    """A paint layer ``name`` with rectangles ``(x, y, w, h, colour)``, above ``below``."""
+    marks = np.zeros((H, W, 4))
+    for x, y, w, h, color in strokes:
+        marks[y:y + h, x:x + w] = (*color, 1)
+    layer = doc.createNode(name, "paintlayer")
+    layer.setPixelData(krita._encode(np.round(marks * 255) / 255, layer.space), 0, 0, W, H)
+    doc.rootNode().addChildNode(layer, below)
+    return layer
+
+
+def test_a_chosen_layer_is_used_and_none_is_the_named_one():
+    doc, photo = make_doc()
+    other = _paint_layer(doc, "my strokes", [(2, 2, 12, 3, (0.1, 0.8, 0.1)),
+                                             (20, 20, 12, 4, (0.9, 0.9, 0.1))], photo)
+    source = stored(photo)[..., :3].astype(np.float32)
+    for strokes, chosen in ((doc.nodeByName("scribbles"), {}),
+                            (doc.nodeByName("scribbles"), {"scribbles_layer": None}),
+                            (other, {"scribbles_layer": other})):
+        (new,) = adapter.run("segment", doc, node=photo, method="ip", seed=2, **chosen)
+        want = patina.segment(source, stored(strokes).astype(np.float32), method="ip",
+                              seed=2).label_image()
+        assert np.abs(stored(new)[..., :3] - want[..., :3]).max() <= 1 / 255, chosen
+        new.remove()
+    with pytest.raises(adapter.hosts.JobError, match="the strokes layer chosen is the layer "
+                                                     "the job runs on"):
+        adapter.run("segment", doc, node=photo, scribbles_layer=photo)
+
+
+def test_a_chosen_shape_or_vector_layer_is_the_only_path_of_its_role():
+    doc, photo = make_doc(strokes=False)
+    named = doc.createVectorLayer("source 1")
+    named.add_path("path0", "M 4 3 L 34 3")
+    lines = doc.createVectorLayer("lines")
+    lines.add_path("drip", "M 10 6 L 30 8")
+    lines.add_path("other", "M 2 20 L 38 20")
+    for layer in (named, lines):
+        doc.rootNode().addChildNode(layer, photo)
+    source = stored(photo).astype(np.float32)
+    drip = lines.shapes()[0]
+    for chosen, want_lines in (({}, [[[4, 3], [34, 3]]]),
+                               ({"source_path": drip}, [[[10, 6], [30, 8]]]),
+                               ({"source_path": lines}, [[[10, 6], [30, 8]], [[2, 20], [38, 20]]])):
+        (new,) = adapter.run("water_stains", doc, node=photo, water_amount=60.0, seed=1, **chosen)
+        want = patina.water_stains(source, [np.array(line, float) for line in want_lines],
+                                   water_amount=60.0, seed=1).layer
+        assert np.abs(stored(new) - want).max() <= 1 / 255, chosen
+        new.remove()
+
+
+def test_the_docker_offers_the_documents_layers_and_paths():
+    """What the docker's combo boxes list (bottom first), which they show chosen at first
+    (the one named like the role, where by name reads one), and the items their keys find."""
+    doc, photo, _ = weathering_doc()
+    _paint_layer(doc, "my strokes", [(2, 2, 5, 5, (0.1, 0.8, 0.1))], photo)
+    lines = doc.createVectorLayer("lines")
+    lines.add_path("drip", "M 10 6 L 30 8")
+    doc.rootNode().addChildNode(lines, photo)
+    choices = {c.name: c for job in ("segment", "weather", "water_stains")
+               for c in adapter.hosts.choices(adapter.hosts.get_job(job))}
+    layers = adapter.choice_items(doc, choices["scribbles_layer"])
+    names = [n.name() for n in doc.rootNode().childNodes() if n.type() == "paintlayer"]
+    assert [label for label, _ in layers] == names and "my strokes" in names
+    paths = adapter.choice_items(doc, choices["weathering_path"])
+    vector = [n for n in doc.rootNode().childNodes() if n.type() == "vectorlayer"]
+    assert [label for label, _ in paths] == [
+        label for n in vector for label in (n.name(), f"{n.name()} / {n.shapes()[0].name()}")]
+    items = [adapter.chosen_item(doc, key) for _, key in paths]
+    assert items == [item for n in vector for item in (n, n.shapes()[0])]
+    weathering = doc.nodeByName("weathering")
+    assert adapter.named_key(doc, choices["weathering_path"]) == \
+        weathering.uniqueId().toString()
+    assert adapter.named_key(doc, choices["scribbles_layer"]) == adapter.BY_NAME  # none here
+    strokes = _paint_layer(doc, " Scribbles", [(2, 2, 5, 5, (0.9, 0.1, 0.1))], photo)
+    assert adapter.named_key(doc, choices["scribbles_layer"]) == strokes.uniqueId().toString()
+    assert adapter.named_key(doc, choices["source_path"]) == adapter.BY_NAME  # reads several
+    assert adapter.chosen_item(doc, adapter.BY_NAME) is None
+    assert adapter.chosen_item(doc, "gone") is None

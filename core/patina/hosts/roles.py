@@ -164,6 +164,9 @@ class Choice:
         What the input is when nothing is chosen: "the layer named scribbles".
     path_role : str
         For a ``paths`` input, the path role the chosen path takes (``source``).
+    named : str
+        The name of the one item read by name (``scribbles``), which a dialog may show
+        chosen at first; empty where by name reads every item of a prefix (``source...``).
     """
 
     name: str
@@ -171,6 +174,7 @@ class Choice:
     label: str
     by_name: str
     path_role: str = ""
+    named: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in CHOICE_KINDS:
@@ -266,7 +270,7 @@ def _argument(name: str) -> str:
 
 def _scribbles_choice(item: Input) -> tuple[Choice, ...]:
     return (Choice("scribbles_layer", "layer", "Strokes layer",
-                   f"the layer named {SCRIBBLES_LAYER}"),)
+                   f"the layer named {SCRIBBLES_LAYER}", named=SCRIBBLES_LAYER),)
 
 
 @role("scribbles", choices=_scribbles_choice)
@@ -363,7 +367,7 @@ def _points_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> o
 
 def _point_choice(item: Input) -> tuple[Choice, ...]:
     return (Choice(f"{_argument(item.name)}_path", "path", f"{item.name.capitalize()} path",
-                   f"the path named {item.name}"),)
+                   f"the path named {item.name}", named=item.name),)
 
 
 @role("point_pair", _points_value, _point_choice)
@@ -401,7 +405,7 @@ def _mask_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> obj
 
 def _layer_choice(item: Input) -> tuple[Choice, ...]:
     return (Choice(f"{_argument(item.name)}_layer", "layer", f"{item.name.capitalize()} layer",
-                   f"the layer named {item.name}"),)
+                   f"the layer named {item.name}", named=item.name),)
 
 
 @role("mask_layer", _mask_value, _layer_choice)

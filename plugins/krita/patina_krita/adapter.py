@@ -32,8 +32,8 @@ from array import array
 
 from krita import Krita, Selection
 
-__all__ = ["KritaHost", "apply", "hosts", "mode", "read_rgba", "run", "svg_strokes",
-           "target_node", "to_document_space"]
+__all__ = ["BY_NAME", "KritaHost", "apply", "choice_items", "chosen_item", "hosts", "mode",
+           "named_key", "read_rgba", "run", "svg_strokes", "target_node", "to_document_space"]
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 #: The colour space the core works in: sRGB-encoded float.
@@ -191,23 +191,30 @@ def _shape_svg(document, shape) -> str:
 PATH_SHAPES = ("KoPathShape", "groupshape")
 
 
-def _vector_shapes(document):
-    """(name, shape) of every path shape on every vector layer, bottom first.
+def _nodes(node):
+    """Every node below ``node``, depth first, bottom first."""
+    for child in node.childNodes():
+        yield child
+        yield from _nodes(child)
+
+
+def _path_shapes(layer):
+    """(name, shape) of each path shape on a vector layer.
 
     A shape goes by its own name when that names a path role (``source 2``),
     else by its layer's (a vector layer ``terminal`` holding several lines, a
     layer ``weathering`` holding a two-point path): roles pick what they need.
     """
-    def walk(node):
-        for child in node.childNodes():
-            if child.type() == "vectorlayer":
-                for shape in child.shapes():
-                    if shape.type() in PATH_SHAPES:
-                        own = hosts.path_role(shape.name())
-                        yield (shape.name() if own else child.name()), shape
-            yield from walk(child)
+    for shape in layer.shapes():
+        if shape.type() in PATH_SHAPES:
+            yield (shape.name() if hosts.path_role(shape.name()) else layer.name()), shape
 
-    yield from walk(document.rootNode())
+
+def _vector_shapes(document):
+    """(name, shape) of every path shape on every vector layer, bottom first."""
+    for node in _nodes(document.rootNode()):
+        if node.type() == "vectorlayer":
+            yield from _path_shapes(node)
 
 
 def svg_strokes(svgs: list[str]) -> list[list[tuple[list, list, bool]]]:
@@ -246,14 +253,8 @@ class KritaHost:
     def image(self) -> hosts.Raster:
         return read_rgba(self.document, self.node)
 
-    def _nodes(self, parent=None):
-        for child in (parent or self.document.rootNode()).childNodes():
-            yield child
-            yield from self._nodes(child)
-
-    def layer(self, name: str) -> hosts.Raster | None:
-        found = [n for n in self._nodes() if n.name().strip().lower() == name.lower()
-                 and n.type() not in MASK_TYPES]
+    def layer(self, name: str, item=None) -> hosts.Raster | None:
+        found = [item] if item is not None else _named(self.document, name)
         if not found:
             return None
         if found[0].uniqueId() == self.node.uniqueId():
@@ -261,13 +262,14 @@ class KritaHost:
                                  f"'{self.node.name()}'.")
         return read_rgba(self.document, found[0])
 
-    def layers(self, prefix: str):
-        """Each layer named ``prefix...`` but the image's, bottom first, over its own bounds."""
+    def layers(self, prefix: str, item=None):
+        """Each layer named ``prefix...`` but the image's, bottom first, over its own bounds
+        (the chosen layer ``item`` only, when given)."""
         placed = []
-        for node in self._nodes():
-            if (node.type() in MASK_TYPES or node.type() == "grouplayer"
-                    or node.uniqueId() == self.node.uniqueId()
-                    or not hosts.is_named(node.name(), prefix)):
+        for node in [item] if item is not None else _nodes(self.document.rootNode()):
+            if item is None and (node.type() in MASK_TYPES or node.type() == "grouplayer"
+                                 or node.uniqueId() == self.node.uniqueId()
+                                 or not hosts.is_named(node.name(), prefix)):
                 continue
             bounds = node.bounds()
             if bounds.width() <= 0 or bounds.height() <= 0:
@@ -289,17 +291,82 @@ class KritaHost:
         data = bytes(selection.pixelData(0, 0, self.width, self.height))
         return hosts.Raster(data, self.height, self.width, 1, "|u1")
 
-    def paths(self):
-        """Every path stroke, read once per job (each path role asks for them)."""
+    def paths(self, item=None):
+        """Every path stroke, read once per job (each path role asks for them); with
+        ``item``, a vector layer or a shape chosen, only its strokes."""
+        if item is not None:
+            chosen = (_path_shapes(item) if item.type() == "vectorlayer"
+                      else [(item.name(), item)])
+            return self._strokes(list(chosen))
         if self._paths is None:
-            named = [(name, shape) for name, shape in _vector_shapes(self.document)
-                     if name.strip()]
-            strokes = svg_strokes([_shape_svg(self.document, shape) for _, shape in named]) \
-                if named else []
-            self._paths = [(name, line, anchors, closed)
-                           for (name, _), shape_strokes in zip(named, strokes, strict=True)
-                           for line, anchors, closed in shape_strokes]
+            self._paths = self._strokes([(name, shape) for name, shape
+                                         in _vector_shapes(self.document) if name.strip()])
         return self._paths
+
+    def _strokes(self, named):
+        """(name, polyline, anchors, closed) of each stroke of the ``(name, shape)`` pairs."""
+        strokes = svg_strokes([_shape_svg(self.document, shape) for _, shape in named]) \
+            if named else []
+        return [(name, line, anchors, closed)
+                for (name, _), shape_strokes in zip(named, strokes, strict=True)
+                for line, anchors, closed in shape_strokes]
+
+    def unusable(self, item) -> str:
+        # a layer (a node) chosen; shapes have no id and are never the layer the job runs on
+        if hasattr(item, "uniqueId") and item.uniqueId() == self.node.uniqueId():
+            return "the layer the job runs on"
+        return ""
+
+
+def _named(document, name: str) -> list:
+    """The layers (not masks) called ``name``, case and surrounding spaces ignored."""
+    return [n for n in _nodes(document.rootNode()) if n.name().strip().lower() == name.lower()
+            and n.type() not in MASK_TYPES]
+
+
+# --------------------------------------------------------------------------
+# Layers and paths chosen in the docker
+
+#: The key of "(by name)" in a docker's combo box: nothing chosen, the role's name rule.
+BY_NAME = ""
+
+
+def choice_items(document, choice) -> list[tuple[str, str]]:
+    """What the docker offers for ``choice`` (a ``hosts.Choice``): (label, key) of each paint
+    layer, or of each vector layer and each path shape on one (``layer / shape``), bottom
+    first; the keys are what :func:`chosen_item` finds the item by."""
+    items = []
+    for node in _nodes(document.rootNode()):
+        key = node.uniqueId().toString()
+        if choice.kind == "layer" and node.type() == "paintlayer":
+            items.append((node.name(), key))
+        elif choice.kind == "path" and node.type() == "vectorlayer":
+            items.append((node.name(), key))
+            items += [(f"{node.name()} / {shape.name()}", f"{key}/{i}")
+                      for i, shape in enumerate(node.shapes()) if shape.type() in PATH_SHAPES]
+    return items
+
+
+def named_key(document, choice) -> str:
+    """The key of the item ``choice`` reads by name, for the docker to show chosen, or
+    :data:`BY_NAME` where there is none or by name reads several (``source...``)."""
+    if not choice.named:
+        return BY_NAME
+    kinds = ("paintlayer",) if choice.kind == "layer" else ("vectorlayer",)
+    found = [n for n in _named(document, choice.named) if n.type() in kinds]
+    return found[0].uniqueId().toString() if found else BY_NAME
+
+
+def chosen_item(document, key: str):
+    """The layer or shape of a :func:`choice_items` key in ``document``; None for
+    :data:`BY_NAME` or an item no longer there."""
+    layer_key, _, index = key.partition("/")
+    node = next((n for n in _nodes(document.rootNode())
+                 if key and n.uniqueId().toString() == layer_key), None)
+    if node is None or not index:
+        return node
+    shapes = node.shapes()
+    return shapes[int(index)] if int(index) < len(shapes) else None
 
 
 # --------------------------------------------------------------------------
@@ -384,7 +451,9 @@ def run(method: str, document=None, /, *, node=None, progress=None, **params) ->
     progress : callable, optional
         ``progress(fraction, message)``; raising ``patina.hosts.JobCancelled`` stops the job.
     **params
-        The job's parameters by name (defaults for the rest).
+        The job's parameters by name (defaults for the rest), and the layers (nodes) and
+        paths (vector layers or shapes) chosen for its inputs, by ``hosts.choices`` name
+        (``scribbles_layer=node``; None or absent: the one named as before).
 
     Returns
     -------
@@ -404,7 +473,9 @@ def run(method: str, document=None, /, *, node=None, progress=None, **params) ->
         raise hosts.JobError(str(err.args[0])) from None
     document = document or Krita.instance().activeDocument()
     node = target_node(document, node)
-    request = hosts.collect(job, KritaHost(document, node), params,
+    names = {c.name for c in hosts.choices(job)}
+    chosen = {name: params.pop(name) for name in names & set(params)}
+    request = hosts.collect(job, KritaHost(document, node), params, chosen=chosen,
                             document=session_key(document, node))
     result = run_job(request, progress) if run_job is not None else _bridge().run(request,
                                                                                      progress)
