@@ -4,7 +4,8 @@
 window exists this module takes the Tools menu of the window's menu bar, its
 Patina submenu and a job's entry and triggers it as a click would; then it opens
 a second window and does the same there. It records, for each, the job the
-window's Patina docker then shows, whether the docker is visible, its status line, and every
+window's Patina docker then shows, whether the docker is visible, its status line, the
+combo boxes of the layers and paths it reads (and the document's paint layers), and every
 exception that reached Python's excepthook (what Krita shows as "Script error"),
 in the JSON file ``PATINA_KRITA_MENU`` names, and quits.
 """
@@ -61,8 +62,14 @@ def click(window, job):
         switch.toggle()
         greyed.append(disabled())
         switch.toggle()
+    document = Krita.instance().activeDocument()
+    choices = [(docker.form.labelForField(box).text(),
+                [box.itemText(i) for i in range(box.count())], box.currentText())
+               for box in docker.fields.findChildren(patina_krita.ui.ChoiceBox)]
     return {"job": job, "label": entry.text(), "shown": docker.jobs.currentData(),
-            "greyed": greyed,
+            "greyed": greyed, "choices": choices,
+            "paint_layers": [] if document is None else [
+                n.name() for n in document.rootNode().childNodes() if n.type() == "paintlayer"],
             "visible": docker.isVisible(), "status": docker.status.text(),
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,

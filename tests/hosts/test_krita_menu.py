@@ -55,3 +55,13 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
                                           "the waves)", "Water colour"], []] for c in matte), matte
     assert all(c["greyed"] == [[]] * len(c["greyed"]) for c in report["windows"]
                if c["job"] != "reflection_matte")
+    # Each input the job reads has its combo box, "(by name)" first (nothing named here is
+    # chosen at first), then the document's paint layers (or vector layers: none here).
+    for clicked in report["windows"]:
+        labels = [label for label, _, _ in clicked["choices"]]
+        want = {"segment": ["Strokes layer"], "reflection_matte": ["Strokes layer"],
+                "water_stains": ["Source path", "Terminal path", "Mesh path"]}[clicked["job"]]
+        assert labels == want, clicked
+        for label, items, current in clicked["choices"]:
+            layers = clicked["paint_layers"] if label.endswith("layer") else []
+            assert items == ["(by name)", *layers] and current == "(by name)", clicked

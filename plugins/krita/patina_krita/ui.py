@@ -1,7 +1,10 @@
 """Krita's side of the user interface: one action per job in a Patina menu, and the docker.
 
 Actions and fields are generated from ``patina.hosts.JOBS``: a new job appears
-in the menu and the docker shows its parameters without a change here.
+in the menu and the docker shows its parameters without a change here, and a
+combo box of the document's layers or paths for each input it reads
+(``hosts.choices``), the one named as the role wants chosen at first and
+"(by name)" for the naming rule.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from PyQt5.QtWidgets import (
     QWidget,
 )
 
-from .adapter import hosts, mode, run
+from .adapter import BY_NAME, choice_items, chosen_item, hosts, mode, named_key, run
 
 DOCKER_ID = "patina_docker"
 MENU_ID = "patina"
@@ -64,6 +67,49 @@ class ColorButton(QPushButton):
         color = QColorDialog.getColor(QColor.fromRgbF(*self._rgb), self, self.toolTip())
         if color.isValid():
             self.set_value([color.redF(), color.greenF(), color.blueF()])
+
+
+class ChoiceBox(QComboBox):
+    """The active document's paint layers (or vector layers and their path shapes) for one
+    ``hosts.Choice``, "(by name)" first.
+
+    It lists them again each time it opens (and when the view changes), so it shows
+    what the document has then; what was chosen stays chosen while it is there, else the
+    one named as the role wants (where it reads one) is.
+    """
+
+    def __init__(self, choice, parent=None):
+        super().__init__(parent)
+        self.choice = choice
+        self.setToolTip(choice.help)
+        self.refill()
+
+    @staticmethod
+    def _document():
+        return Krita.instance().activeDocument()
+
+    def refill(self) -> None:
+        document = self._document()
+        kept = self.currentData() if self.count() else None
+        self.blockSignals(True)
+        self.clear()
+        self.addItem("(by name)", BY_NAME)
+        for label, key in choice_items(document, self.choice) if document is not None else []:
+            self.addItem(label, key)
+        index = self.findData(kept) if kept is not None else -1
+        if index < 0 and document is not None:
+            index = self.findData(named_key(document, self.choice))
+        self.setCurrentIndex(max(index, 0))
+        self.blockSignals(False)
+
+    def showPopup(self) -> None:
+        self.refill()
+        super().showPopup()
+
+    def value(self):
+        """The chosen layer or shape of the active document; None: by name."""
+        document = self._document()
+        return None if document is None else chosen_item(document, self.currentData())
 
 
 def make_field(param):
@@ -108,6 +154,7 @@ class PatinaDocker(DockWidget):
         self.setWindowTitle("Patina")
         self._cancel = False
         self._readers: dict = {}
+        self._choices: dict[str, ChoiceBox] = {}
         body = QWidget(self)
         layout = QVBoxLayout(body)
         self.jobs = QComboBox()
@@ -153,7 +200,8 @@ class PatinaDocker(DockWidget):
         self._show_job()
 
     def canvasChanged(self, canvas) -> None:
-        pass
+        for box in self._choices.values():  # another document's layers and paths
+            box.refill()
 
     def job(self):
         return hosts.get_job(self.jobs.currentData())
@@ -171,6 +219,10 @@ class PatinaDocker(DockWidget):
         while self.form.rowCount():
             self.form.removeRow(0)
         self._readers = {}
+        self._choices = {}
+        for choice in hosts.choices(job):  # the inputs first, then the parameters
+            self._choices[choice.name] = ChoiceBox(choice)
+            self.form.addRow(choice.label, self._choices[choice.name])
         widgets = {}
         for param in job.params:
             widget, read = make_field(param)
@@ -186,6 +238,10 @@ class PatinaDocker(DockWidget):
     def values(self) -> dict:
         """The parameters as the fields show them."""
         return {name: read() for name, read in self._readers.items()}
+
+    def chosen(self) -> dict:
+        """The layers and paths chosen for the job's inputs (None: by name), by choice name."""
+        return {name: box.value() for name, box in self._choices.items()}
 
     def _progress(self, fraction: float, message: str) -> None:
         self.progress.setValue(round(1000 * max(0.0, min(1.0, fraction))))
@@ -207,7 +263,7 @@ class PatinaDocker(DockWidget):
         self.status.setText(f"{job.label}: running")
         try:
             added = run(job.name, Krita.instance().activeDocument(), progress=self._progress,
-                        **self.values())
+                        **self.values(), **self.chosen())
             self.status.setText(f"{job.label}: added {', '.join(n.name() for n in added)}")
         except hosts.JobCancelled:
             self.status.setText(f"{job.label}: cancelled, nothing changed")
@@ -261,5 +317,5 @@ class PatinaExtension(Extension):
             found.choose(name)
 
 
-__all__ = ["DOCKER_ID", "ColorButton", "PatinaDocker", "PatinaExtension", "docker",
+__all__ = ["DOCKER_ID", "ChoiceBox", "ColorButton", "PatinaDocker", "PatinaExtension", "docker",
            "make_field"]
