@@ -256,11 +256,14 @@ class Runner:
         case.setdefault("files", {})[key] = path
 
     def success(self, name, job, doc, photo, inputs=None, paths=None, selection=False,
-                flatten=False, note=None, **params):
+                flatten=False, note=None, chosen=None, **params):
         """Run ``job``; save its inputs and first new layer for the reference (``note``: more
-        for it, such as the case whose inputs made the matte)."""
+        for it, such as the case whose inputs made the matte; ``chosen``: the layers and
+        paths chosen for its inputs, by choice name)."""
+        chosen = chosen or {}
         case = {"name": name, "job": job, "params": params, "depth": doc.colorDepth(),
-                "profile": doc.colorProfile(), "paths": paths or {}, **(note or {})}
+                "profile": doc.colorProfile(), "paths": paths or {}, **(note or {}),
+                "chosen": {key: item.name() for key, item in chosen.items()}}
         # The source as the plug-in gets it from Krita (its colour management to F32 sRGB for
         # F16 and linear documents), and decoded here: weathering's synthesis picks other
         # sources on 1e-4 differences, so its reference needs the former.
@@ -276,7 +279,7 @@ class Runner:
         names = layer_names(photo)
         start = time.perf_counter()
         try:
-            added = self.krita.run(job, doc, node=photo, **params)
+            added = self.krita.run(job, doc, node=photo, **params, **chosen)
         except Exception as err:
             case.update(status="error", message=f"{type(err).__name__}: {err}",
                         trace=traceback.format_exc())
@@ -372,6 +375,13 @@ class Runner:
         select_rect(doc, 10, 6, 30, 20)
         self.success("tone in selection", "tone", doc, photo, strokes, method="ip",
                      exposure="1, -1, 0.5", seed=SEED)
+        doc, photo = scribbled()  # its strokes renamed and chosen; a decoy named scribbles
+        mine = doc.nodeByName("scribbles")
+        mine.setName("my strokes")
+        add_scribbles(doc, [(2, 2, 40, 20, RED)])
+        self.success("segment with a chosen strokes layer", "segment", doc, photo,
+                     {"scribbles": "my strokes"}, chosen={"scribbles_layer": mine},
+                     method="ip", seed=SEED)
 
     def stains(self):
         source, terminal = [(4, 3), (40, 3)], [(1, 27), (46, 27)]
@@ -389,6 +399,14 @@ class Runner:
         self.success("water-stains F32 mesh alpha", "water_stains", doc, photo,
                      paths={"source": [source], "mesh": [corners]},
                      water_amount=80.0, seed=SEED, color=STAIN)
+        drip = [(10, 6), (30, 8)]
+        doc, photo = make_doc("stains")
+        add_lines(doc, "source 1", [source])
+        add_lines(doc, "terminal", [terminal])
+        chosen = add_lines(doc, "drip", [drip])
+        self.success("water-stains with a chosen source path", "water_stains", doc, photo,
+                     paths={"source": [drip], "terminal": [terminal]},
+                     chosen={"source_path": chosen}, water_amount=80.0, seed=SEED, color=STAIN)
 
     def probe(self):
         """Every input role and output kind through the plug-in, with the probe job
@@ -536,6 +554,10 @@ class Runner:
         self.undo_case("reflection_matte", lambda: reflection_doc()[:2], flat=True)
 
     def failures(self):
+        doc, photo = scribbled()
+        self.failure("the photograph chosen as its strokes", "segment", doc,
+                     "the strokes layer chosen is the layer the job runs on",
+                     scribbles_layer=photo)
         doc, _ = make_doc("plain")
         self.failure("segment without scribbles", "segment", doc, "add a layer named "
                      "'scribbles'")
