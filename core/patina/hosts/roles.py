@@ -287,7 +287,7 @@ def _collect_named_layer(name: str, what: str, item: Input, job: Job, host: Host
     if layer is None:
         if item.required:
             raise _missing(job, item, f"add a layer named '{name}' and paint {what} on it, "
-                                      "or choose the layer in the dialog.")
+                                      "or choose the layer above the job's parameters.")
         return
     request.rasters[item.key] = layer
 
@@ -350,8 +350,9 @@ def _collect_paths(item: Input, job: Job, host: Host, request: Request,
     problems = [f"{job.label}: the {choice.label.lower()} chosen has no line of two points or "
                 f"more; draw one, or choose none for {choice.by_name}."
                 for choice in chosen if choice.path_role not in request.paths]
-    problems += [str(_missing(job, item, f"{how_to_draw(host, 'a path', kind)} (or '{kind} 1', "
-                                         f"'{kind} 2', ...), or choose it in the dialog."))
+    problems += [str(_missing(job, item, f"{how_to_draw(host, 'a path', kind)} (or "
+                                         f"'{kind} 1', '{kind} 2', ...), or choose one above "
+                                         "the job's parameters."))
                  for kind in item.required_paths
                  if kind not in request.paths and kind not in picked]
     if problems:
@@ -382,7 +383,7 @@ def _collect_point_pair(item: Input, job: Job, host: Host, request: Request,
         if item.required:
             raise _missing(job, item,
                            f"{how_to_draw(host, 'a path of two points', item.name)}, or choose "
-                           "it in the dialog.")
+                           "it above the job's parameters.")
         return
     if len(anchors) != 2:
         which = f"path '{item.name}'" if path is None else f"{choice.label.lower()} chosen"
@@ -431,7 +432,7 @@ def _collect_layers(item: Input, job: Job, host: Host, request: Request,
     found = list(_ask(host.layers, item.name, item=_one(chosen)))
     if not found and item.required:
         raise _missing(job, item, f"add at least one layer whose name starts with "
-                                  f"'{item.name}', or choose one in the dialog.")
+                                  f"'{item.name}', or choose one above the job's parameters.")
     listed = []
     for i, (name, raster, (x, y)) in enumerate(found):
         request.rasters[f"{item.key}/{i}"] = raster
