@@ -263,9 +263,17 @@ def _collect_image(item: Input, job: Job, host: Host, request: Request,
     request.rasters[item.key] = host.image()
 
 
-def _argument(name: str) -> str:
-    """An argument's name from a host name: ``exemplar points`` -> ``exemplar_points``."""
-    return name.strip().replace(" ", "_")
+def _named_choice(kind: str, every: bool = False) -> Callable[[Input], tuple[Choice, ...]]:
+    """The choices of an input that reads the ``kind`` (layer or path) named like it
+    (``brush_layer``), or, with ``every``, each one whose name starts so (``object...``)."""
+
+    def choose(item: Input) -> tuple[Choice, ...]:
+        by_name = f"the {kind}s named {item.name}..." if every else f"the {kind} named {item.name}"
+        return (Choice(f"{item.name.strip().replace(' ', '_')}_{kind}", kind,
+                       f"{item.name.capitalize()} {kind}", by_name,
+                       named="" if every else item.name),)
+
+    return choose
 
 
 def _scribbles_choice(item: Input) -> tuple[Choice, ...]:
@@ -366,12 +374,7 @@ def _points_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> o
     return None if points is None else np.asarray(points, dtype=np.float64).reshape(2, 2)
 
 
-def _point_choice(item: Input) -> tuple[Choice, ...]:
-    return (Choice(f"{_argument(item.name)}_path", "path", f"{item.name.capitalize()} path",
-                   f"the path named {item.name}", named=item.name),)
-
-
-@role("point_pair", _points_value, _point_choice)
+@role("point_pair", _points_value, _named_choice("path"))
 def _collect_point_pair(item: Input, job: Job, host: Host, request: Request,
                         chosen: Mapping[Choice, object]) -> None:
     choice, path = next(iter(chosen.items()), (None, None))
@@ -404,12 +407,7 @@ def _mask_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> obj
     return alpha.copy()     # strokes on transparency: the paint's coverage
 
 
-def _layer_choice(item: Input) -> tuple[Choice, ...]:
-    return (Choice(f"{_argument(item.name)}_layer", "layer", f"{item.name.capitalize()} layer",
-                   f"the layer named {item.name}", named=item.name),)
-
-
-@role("mask_layer", _mask_value, _layer_choice)
+@role("mask_layer", _mask_value, _named_choice("layer"))
 def _collect_mask_layer(item: Input, job: Job, host: Host, request: Request,
                         chosen: Mapping[Choice, object]) -> None:
     _collect_named_layer(item.name, "the mask", item, job, host, request, _one(chosen))
@@ -421,12 +419,7 @@ def _layers_value(item: Input, request: Request, arrays: Mapping[str, Any]) -> o
             for i, entry in enumerate(listed)]
 
 
-def _prefix_choice(item: Input) -> tuple[Choice, ...]:
-    return (Choice(f"{_argument(item.name)}_layer", "layer", f"{item.name.capitalize()} layer",
-                   f"the layers named {item.name}..."),)
-
-
-@role("layers_by_prefix", _layers_value, _prefix_choice)
+@role("layers_by_prefix", _layers_value, _named_choice("layer", every=True))
 def _collect_layers(item: Input, job: Job, host: Host, request: Request,
                     chosen: Mapping[Choice, object]) -> None:
     found = list(_ask(host.layers, item.name, item=_one(chosen)))
