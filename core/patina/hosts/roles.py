@@ -189,8 +189,7 @@ class Choice:
     @property
     def help(self) -> str:
         """One sentence for the tooltip."""
-        return (f"The {self.kind} to read, whatever its name; none: {self.by_name} "
-                "(a name the host matches with case and surrounding spaces ignored).")
+        return f"The {self.kind} to read, whatever its name; none: {self.by_name}."
 
 
 #: Every input role by name.
