@@ -405,3 +405,18 @@ def _run_interactive(gimp, procedure, image, layer, config=None, **params):
     for key, value in params.items():
         config.set_property(key.replace("_", "-"), cases.color(value) if key == "color" else value)
     return procedure.run(config).index(0).value_nick
+
+
+def test_a_layer_chosen_from_another_image_is_refused(gimp):
+    """GIMP's layer chooser offers every open image's layers: one of another image is named
+    in the message, and nothing changes."""
+    import gimp_cases as cases
+
+    image, layer = cases.scribbled_image()
+    other, _ = cases.scribbled_image()
+    strokes = next(la for la in other.get_layers() if la.get_name() == "scribbles")
+    found = cases.failure_case("segment with another image's strokes", "patina-segment", image,
+                               layer, "the strokes layer chosen is 'scribbles' of another image",
+                               scribbles_layer=strokes)
+    assert found["status"] == "calling-error" and found["unchanged"], found
+    assert found["expect"] in found["message"], found

@@ -63,11 +63,18 @@ def click(window, job):
         greyed.append(disabled())
         switch.toggle()
     document = Krita.instance().activeDocument()
+    boxes = docker.fields.findChildren(patina_krita.ui.ChoiceBox)
     choices = [(docker.form.labelForField(box).text(),
                 [box.itemText(i) for i in range(box.count())], box.currentText())
-               for box in docker.fields.findChildren(patina_krita.ui.ChoiceBox)]
+               for box in boxes]
+    picked = []  # each item picked in turn: the name of the layer the docker then runs with
+    for box in boxes:
+        for i in range(1, box.count()):
+            box.setCurrentIndex(i)
+            picked.append([box.itemText(i), box.value().name()])
+        box.setCurrentIndex(0)
     return {"job": job, "label": entry.text(), "shown": docker.jobs.currentData(),
-            "greyed": greyed, "choices": choices,
+            "greyed": greyed, "choices": choices, "picked": picked,
             "paint_layers": [] if document is None else [
                 n.name() for n in document.rootNode().childNodes() if n.type() == "paintlayer"],
             "visible": docker.isVisible(), "status": docker.status.text(),

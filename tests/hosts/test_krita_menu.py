@@ -65,3 +65,6 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
         for label, items, current in clicked["choices"]:
             layers = clicked["paint_layers"] if label.endswith("layer") else []
             assert items == ["(by name)", *layers] and current == "(by name)", clicked
+        # picking a layer makes the docker run with that layer (found again by its id)
+        assert all(text == name for text, name in clicked["picked"]), clicked
+        assert len(clicked["picked"]) == sum(len(items) - 1 for _, items, _ in clicked["choices"])
