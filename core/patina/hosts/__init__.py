@@ -62,7 +62,9 @@ name: value}`` (see :mod:`.run`); it imports the core when it runs::
 A later job reads a ``file`` output with ``Input("file", name)`` (a dict of
 arrays); ``Input("layers_by_prefix", "object")`` gives every layer named
 ``object...`` as :class:`PlacedLayer` (name, pixels, offset). A new input
-role is one :func:`role` handler in :mod:`.roles`.
+role is one :func:`role` handler in :mod:`.roles`, with the :class:`Choice`
+entries of what the user may pick instead of the named item (the plug-ins make
+their procedure arguments and combo boxes from :func:`choices`).
 
 Adding a method takes: its core package (``core/patina/<method>/``, validating
 its parameters with :func:`patina.validate.check_parameters` and its spec), one

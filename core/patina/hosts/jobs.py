@@ -114,7 +114,8 @@ class Input:
         starts with ``name``, with its offset), ``file`` (what an earlier job
         stored with the image under ``name``).
     name : str
-        The host-side name the role looks for (path, layer, prefix or file name),
+        The host-side name the role looks for (path, layer, prefix or file name)
+        when the user chose no layer or path for it (:func:`patina.hosts.choices`),
         and the key the runner finds the value under; empty for the roles that
         have a fixed name (their key is the role).
     required : bool
