@@ -124,7 +124,7 @@ def report(gimp):
     import gimp_cases as cases
 
     found = [*cases.stains_cases(list(cases.PRECISIONS)), *cases.propagation_cases(),
-             *cases.session_cases(), *cases.weathering_cases()]
+             *cases.session_cases(), *cases.weathering_cases(), *cases.choice_cases()]
     for case in found:
         case["mode"] = "in-process"
     return {"mode": "in-process", "cases": found}
@@ -230,16 +230,12 @@ def test_interactive_run_shows_the_dialog_and_cancel_changes_nothing(gimp):
     image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
     before = cases.state(image)
     procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
-    config = procedure.create_config()
-    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
-    config.set_property("image", image)
-    config.set_core_object_array("drawables", [layer])
     GimpUi.ANSWER = False  # the user presses Cancel
     try:
-        values = procedure.run(config)
+        status = _run_interactive(gimp, procedure, image, layer)
     finally:
         GimpUi.ANSWER = True
-    assert values.index(0).value_nick == "cancel"
+    assert status == "cancel"
     assert GimpUi.SHOWN[-1] == "Patina: Water Stains"
     assert cases.state(image) == before
 
@@ -280,13 +276,9 @@ def test_a_switch_greys_the_parameters_it_leaves_unused(gimp):
 
     image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
     procedure = gimp.get_pdb().lookup_procedure("patina-reflection-matte")
-    config = procedure.create_config()
-    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
-    config.set_property("image", image)
-    config.set_core_object_array("drawables", [layer])
     GimpUi.ANSWER, GimpUi.BOUND[:] = False, []
     try:
-        procedure.run(config)
+        _run_interactive(gimp, procedure, image, layer)
     finally:
         GimpUi.ANSWER = True
     assert sorted(GimpUi.BOUND) == [
@@ -332,3 +324,144 @@ def test_bridge_mode_gives_the_core_result(gimp, plugin, tmp_path, monkeypatch):
     assert found["source_unchanged"] and found["layers_added"] == 1, found
     assert broken[0] == "calling-error"
     assert broken[1].startswith("cannot start the Patina bridge '/no/python'"), broken
+
+
+def test_each_layer_and_path_a_job_reads_is_an_argument(gimp):
+    """Layer and path arguments (none_ok: empty reads the one named as before), before the
+    parameters, labelled with what empty means."""
+    from patina.hosts import choices
+
+    procedures = gimp.get_pdb().procedures
+    for job in JOBS.values():
+        procedure = procedures[procedure_name(job)]
+        config = procedure.create_config()
+        names = [property_name(c) for c in choices(job)]
+        assert list(procedure.arguments)[:len(names)] == names, job.name
+        for choice in choices(job):
+            name = property_name(choice)
+            assert procedure.arguments[name][0] == choice.kind
+            assert procedure.labels[name] == choice.empty_label
+            assert config.get_property(name) is None
+    segment = procedures["patina-segment"]
+    assert segment.labels["scribbles-layer"] == "Strokes layer (empty: the layer named scribbles)"
+    stains = procedures["patina-water-stains"]
+    assert [stains.labels[n] for n in ("source-path", "terminal-path", "mesh-path")] == [
+        "Source path (empty: the paths named source...)",
+        "Terminal path (empty: the paths named terminal...)",
+        "Mesh path (empty: the path named mesh)"]
+    with pytest.raises(TypeError, match="expected a Layer"):
+        segment.create_config().set_property("scribbles-layer", "scribbles")
+
+
+def test_a_chosen_layer_is_used_and_empty_is_the_named_one(gimp):
+    """Two stroke layers: the chosen one's strokes make the regions whatever its name; left
+    empty, the layer named scribbles does, as before the argument."""
+    import gimp_cases as cases
+
+    def regions(image, layer, **chosen):
+        status, message, _ = cases.run("patina-segment", image, layer, method="ip",
+                                       seed=cases.SEED, **chosen)
+        assert status == "success", message
+        new = image.get_layers()[image.get_layers().index(layer) - 1]
+        found = cases.read(new, channels=4)
+        image.remove_layer(new)
+        return found
+
+    image, layer = cases.scribbled_image()
+    other = cases.add_scribbles(image, [(6, 4, 10, 3, cases.BLUE), (30, 24, 10, 4, cases.GREEN)])
+    other.set_name("other strokes")
+    named = next(la for la in image.get_layers() if la.get_name() == "scribbles")
+    source = cases.read(layer)[..., :3]
+    for strokes, chosen in ((named, {}), (named, {"scribbles_layer": None}),
+                            (other, {"scribbles_layer": other})):
+        want = patina.segment(source, cases.scribbles_over(image, layer, strokes.get_name()),
+                              method="ip", seed=cases.SEED).label_image()
+        got = regions(image, layer, **chosen)
+        assert np.abs(got[..., :3] - want).max() <= 1 / 255 + 1e-6, (strokes.get_name(), chosen)
+
+
+def test_the_report_has_the_chosen_input_cases(report):
+    found = {c["name"]: c for c in report["cases"]}
+    for name in ("segment with a chosen strokes layer", "water-stains with a chosen source path",
+                 "weather with a chosen path"):
+        assert found[name]["status"] == "success", found[name]
+        assert found[name]["max_difference"] <= found[name]["tolerance"], found[name]
+    assert found["segment with the photograph chosen as its strokes"]["status"] == "calling-error"
+
+
+def test_the_dialog_has_a_combo_box_per_path_argument(gimp):
+    """GIMP 3.0's dialog has no widget for a path argument: the plug-in's own combo boxes
+    list the image's paths, "(by name)" first; the path picked there is the one the run reads."""
+    import gimp_cases as cases
+    from gi.repository import GimpUi
+
+    image, layer, paths, drawn = cases.stains_image("U8_NON_LINEAR")
+    ox, oy = layer.get_offsets()[1:]
+    drip_points = [(ox + 10, oy + 6), (ox + 30, oy + 8)]
+    drip = cases.add_path(image, "drip", drip_points)
+    procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
+
+    def pick(dialog):  # the user picks "drip" as the source path
+        (grid,) = dialog.get_content_area().children
+        label, combo = grid.rows()[0]
+        assert label.text == "Source path (empty: the paths named source...)"
+        assert combo.items == [("", "(by name)")] + [(str(p.get_id()), p.get_name())
+                                                    for p in image.get_paths()]
+        assert combo.get_active_id() == ""
+        combo.set_active_id(str(drip.get_id()))
+
+    GimpUi.USER = pick
+    try:
+        status = _run_interactive(gimp, procedure, image, layer, water_amount=80.0,
+                                  seed=cases.SEED, color=cases.STAIN)
+    finally:
+        GimpUi.USER = None
+    dialog = GimpUi.DIALOGS[-1]
+    assert [label.text for label, _ in dialog.get_content_area().children[0].rows()] == [
+        "Source path (empty: the paths named source...)",
+        "Terminal path (empty: the paths named terminal...)",
+        "Mesh path (empty: the path named mesh)"]
+    assert "source-path" not in dialog.filled and "water-amount" in dialog.filled
+    assert status == "success"
+    new = image.get_layers()[image.get_layers().index(layer) - 1]
+    source = cases.read(layer)
+    want, _ = cases.stains_reference(layer, (drip, paths[1]), (drip_points, drawn[1]))(source)
+    got = cases.read(new, channels=4)
+    assert cases.difference(got, cases.with_alpha(want[..., :3], want), "U8_NON_LINEAR") \
+        <= 1 / 255 + 1e-6
+    # the next run's dialog shows the last run's path
+    GimpUi.ANSWER = False
+    try:
+        _run_interactive(gimp, procedure, image, layer, config=dialog.config)
+    finally:
+        GimpUi.ANSWER = True
+    source_combo = GimpUi.DIALOGS[-1].get_content_area().children[0].rows()[0][1]
+    assert source_combo.get_active_id() == str(drip.get_id())
+
+
+def _run_interactive(gimp, procedure, image, layer, config=None, **params):
+    """Run ``procedure`` as the menu does (its dialog first); the status's nick."""
+    import gimp_cases as cases
+
+    config = config or procedure.create_config()
+    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    for key, value in params.items():
+        config.set_property(key.replace("_", "-"), cases.color(value) if key == "color" else value)
+    return procedure.run(config).index(0).value_nick
+
+
+def test_a_layer_chosen_from_another_image_is_refused(gimp):
+    """GIMP's layer chooser offers every open image's layers: one of another image is named
+    in the message, and nothing changes."""
+    import gimp_cases as cases
+
+    image, layer = cases.scribbled_image()
+    other, _ = cases.scribbled_image()
+    strokes = next(la for la in other.get_layers() if la.get_name() == "scribbles")
+    found = cases.failure_case("segment with another image's strokes", "patina-segment", image,
+                               layer, "the strokes layer chosen is 'scribbles' of another image",
+                               scribbles_layer=strokes)
+    assert found["status"] == "calling-error" and found["unchanged"], found
+    assert found["expect"] in found["message"], found

@@ -4,7 +4,8 @@
 window exists this module takes the Tools menu of the window's menu bar, its
 Patina submenu and a job's entry and triggers it as a click would; then it opens
 a second window and does the same there. It records, for each, the job the
-window's Patina docker then shows, whether the docker is visible, its status line, the page its
+window's Patina docker then shows, whether the docker is visible, its status line, the
+combo boxes of the layers and paths it reads (and the document's paint layers), the page its
 Help button opens, and every
 exception that reached Python's excepthook (what Krita shows as "Script error"),
 in the JSON file ``PATINA_KRITA_MENU`` names, and quits.
@@ -89,9 +90,22 @@ def click(window, job):
         switch.toggle()
         greyed.append(disabled())
         switch.toggle()
+    document = Krita.instance().activeDocument()
+    boxes = docker.fields.findChildren(patina_krita.ui.ChoiceBox)
+    choices = [(docker.form.labelForField(box).text(),
+                [box.itemText(i) for i in range(box.count())], box.currentText())
+               for box in boxes]
+    picked = []  # each item picked in turn: the name of the layer the docker then runs with
+    for box in boxes:
+        for i in range(1, box.count()):
+            box.setCurrentIndex(i)
+            picked.append([box.itemText(i), box.value().name()])
+        box.setCurrentIndex(0)
     return {"job": job, "label": entry.text(), "shown": docker.jobs.currentData(),
-            "greyed": greyed, "help": opened,
-            "help_title": _title(opened[0]) if opened else None,
+            "greyed": greyed, "choices": choices, "picked": picked,
+            "paint_layers": [] if document is None else [
+                n.name() for n in document.rootNode().childNodes() if n.type() == "paintlayer"],
+            "help": opened, "help_title": _title(opened[0]) if opened else None,
             "visible": docker.isVisible(), "status": docker.status.text(),
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,

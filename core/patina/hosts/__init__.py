@@ -6,7 +6,8 @@
   their runners; their parameters are made from the methods' specs.
 - :mod:`.roles`: the input roles as registered handlers (selection, the
   ``scribbles`` layer, named paths, point pairs, mask layers, layers by prefix,
-  files kept with the image), the :class:`Host` protocol and :func:`collect`.
+  files kept with the image), the layers and paths a dialog lets the user choose
+  instead (:func:`choices`), the :class:`Host` protocol and :func:`collect`.
 - :mod:`.protocol`: rasters (raw bytes, no numpy needed), requests, results,
   the bridge's files and lines, :class:`JobError` and :class:`JobCancelled`.
 - :mod:`.remote`: running a job through ``python -m patina.hosts.server``.
@@ -62,7 +63,9 @@ name: value}`` (see :mod:`.run`); it imports the core when it runs::
 A later job reads a ``file`` output with ``Input("file", name)`` (a dict of
 arrays); ``Input("layers_by_prefix", "object")`` gives every layer named
 ``object...`` as :class:`PlacedLayer` (name, pixels, offset). A new input
-role is one :func:`role` handler in :mod:`.roles`.
+role is one :func:`role` handler in :mod:`.roles`, with the :class:`Choice`
+entries of what the user may pick instead of the named item (the plug-ins make
+their procedure arguments and combo boxes from :func:`choices`).
 
 Adding a method takes: its core package (``core/patina/<method>/``, validating
 its parameters with :func:`patina.validate.check_parameters` and its spec), one
@@ -121,10 +124,12 @@ from .roles import (
     PATH_ROLES,
     ROLES,
     SCRIBBLES_LAYER,
+    Choice,
     Host,
     PlacedLayer,
     action_name,
     check_params,
+    choices,
     collect,
     is_named,
     path_role,
@@ -168,6 +173,7 @@ __all__ = [
     "SHARED_MODULES",
     "STDLIB_MODULES",
     "Bridge",
+    "Choice",
     "Host",
     "Input",
     "Job",
@@ -182,6 +188,7 @@ __all__ = [
     "action_name",
     "bridge",
     "check_params",
+    "choices",
     "close_bridges",
     "collect",
     "dump_jobs",
