@@ -17,7 +17,7 @@ def main(argv):
     target = Path(argv[0])
     shot = "/tmp/patina-krita-shot.png"
     with Root(build()) as root:
-        root.install_patina()
+        root.install_patina(probe=False)
         root.set_in_process(True)
         install(root, "krita_ui")
         root.host_path(shot).unlink(missing_ok=True)

@@ -74,26 +74,29 @@ class Root:
                                  f"{result.stdout[-4000:]}\n{result.stderr[-4000:]}")
         return result
 
-    def install_patina(self) -> None:
+    def install_patina(self, probe: bool = True) -> None:
         """Copy this checkout's core and plug-ins in, make the venv, install the GIMP plug-in.
 
-        The copy of the core also gets ``tests/hosts/probe_job.py`` as one more job.
+        With ``probe`` the copy of the core also gets ``tests/hosts/probe_job.py`` as one
+        more job (the tests'; the README's screenshots go without it).
         """
         target = self.host_path(PATINA)
         for part in ("core", "plugins", "tests/hosts"):
             shutil.rmtree(target / part, ignore_errors=True)
             shutil.copytree(REPO / part, target / part,
                             ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        # the probe job: the generic roles and outputs through the plug-ins (tests only),
-        # one more module in the copy's explicit list of job modules
-        methods = target / "core" / "patina" / "hosts" / "methods"
-        shutil.copyfile(REPO / "tests" / "hosts" / "probe_job.py", methods / "probe.py")
-        listing = (methods / "__init__.py").read_text(encoding="utf-8")
-        modules = re.search(r"^MODULES = \((.*?)\)$", listing, re.M)
-        if modules is None:
-            raise RuntimeError("hosts/methods/__init__.py: no 'MODULES = (...)' line")
-        (methods / "__init__.py").write_text(
-            listing[:modules.end(1)] + ', "probe"' + listing[modules.end(1):], encoding="utf-8")
+        if probe:
+            # the probe job: the generic roles and outputs through the plug-ins (tests only),
+            # one more module in the copy's explicit list of job modules
+            methods = target / "core" / "patina" / "hosts" / "methods"
+            shutil.copyfile(REPO / "tests" / "hosts" / "probe_job.py", methods / "probe.py")
+            listing = (methods / "__init__.py").read_text(encoding="utf-8")
+            modules = re.search(r"^MODULES = \((.*?)\)$", listing, re.M)
+            if modules is None:
+                raise RuntimeError("hosts/methods/__init__.py: no 'MODULES = (...)' line")
+            (methods / "__init__.py").write_text(
+                listing[:modules.end(1)] + ', "probe"' + listing[modules.end(1):],
+                encoding="utf-8")
         # the synthetic lake of the reflection cases (tests/reflection_scenes.py)
         shutil.copyfile(REPO / "tests" / "reflection_scenes.py",
                         target / "tests" / "reflection_scenes.py")

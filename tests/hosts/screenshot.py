@@ -1,9 +1,11 @@
-"""Take the README's screenshot: GIMP under Xvfb in the root, Filters > Patina open, a dialog.
+"""Take the README's GIMP screenshots under Xvfb in the root (1280 x 800): Filters > Patina
+open with every filter, and Water Stains' dialog with its input choices over the image.
 
-    sudo .venv/bin/python tests/hosts/screenshot.py docs/gimp-patina.png
+    sudo .venv/bin/python tests/hosts/screenshot.py docs/gimp-patina.png docs/gimp-dialog.png
 
 The menu is opened with the mouse at ``FILTERS_AT`` and ``PATINA_AT`` (positions found
-on the 1280 x 800 display); the PNG is reduced to 256 colours to stay small.
+on the 1280 x 800 display) while the dialog waits off the screen; the PNGs are reduced to
+256 colours to stay small.
 """
 
 import sys
@@ -19,10 +21,10 @@ PATINA_AT = (449, 490)
 
 
 def main(argv):
-    target = Path(argv[0])
-    shot = "/tmp/patina-screenshot.png"
+    menu_target, dialog_target = Path(argv[0]), Path(argv[1])
+    shot, dialog_shot = "/tmp/patina-screenshot.png", "/tmp/patina-dialog-shot.png"
     with Root(build()) as root:
-        root.install_patina()
+        root.install_patina(probe=False)
         root.set_in_process(True)
         ready = "/tmp/patina-ui-ready"
         with gimp_ui(root, "import gimp_ui; gimp_ui.dialog_case('/tmp/patina-ui-ready')",
@@ -35,7 +37,12 @@ def main(argv):
             dialog = on_display("xdotool", "search", "--onlyvisible", "--name",
                                 "Patina: Water Stains").split()[0]
             on_display("xdotool", "windowsize", main_window, "1280", "800")
-            on_display("xdotool", "windowmove", dialog, "850", "300")
+            on_display("xdotool", "windowmove", dialog, "330", "130")
+            on_display("xdotool", "mousemove", "--sync", "1270", "790")  # no tooltip
+            time.sleep(1.5)
+            root.host_path(dialog_shot).unlink(missing_ok=True)
+            on_display("scrot", "-o", dialog_shot)
+            on_display("xdotool", "windowmove", dialog, "1400", "0")  # off the screen
             time.sleep(1.0)
             on_display("xdotool", "mousemove", "--sync", *map(str, FILTERS_AT), "click", "1")
             time.sleep(1.5)
@@ -45,7 +52,8 @@ def main(argv):
             time.sleep(1.5)
             root.host_path(shot).unlink(missing_ok=True)
             on_display("scrot", "-o", shot)
-        save_small(root.host_path(shot), target)
+        save_small(root.host_path(shot), menu_target)
+        save_small(root.host_path(dialog_shot), dialog_target)
 
 
 def save_small(shot: Path, target: Path) -> None:
