@@ -5,6 +5,9 @@ a local pool of 1 and of 2 warm workers (target: 2 workers at least 1.7x one on
 a 2-core machine), and on a ``distributed.LocalCluster`` of two worker processes
 of one thread (target: within 15 % of the 2-worker pool; the cluster is started
 before the clock, as a cluster is already running when a batch is sent to it).
+The three run one after the other in each of ``--rounds`` rounds, and the ratios are taken
+round by round (their median is the figure): this virtual machine's cores change speed from
+one minute to the next, which a single run of each would read as a speed-up or a loss.
 Per-job overhead (target <= 0.2 s): the time from sending a job to a worker to its
 outcome, less the job's own work in the worker (the command, reading to writing).
 Beside each pool's wall time, its workers' CPU time (user + system) and the cores
@@ -14,7 +17,7 @@ give each session an equal share of the cores however many processes it runs, so
 The last table estimates 100,000 images on N machines from the measured time and
 peak memory per image. The wall: the bundled cement-block photo, resized.
 
-    make bench BENCH_ARGS="batch"            # --jobs 24 (default)
+    make bench BENCH_ARGS="batch"            # --jobs 24 --rounds 3 (defaults)
 """
 
 from __future__ import annotations
@@ -82,14 +85,14 @@ def _same_bytes(cwd: Path, a: str, b: str, jobs: int) -> bool:
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="bench_batch")
     parser.add_argument("--jobs", type=int, default=24)
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of the three runs")
     args, _ = parser.parse_known_args(argv)
     load = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         cwd = Path(tmp)
         wall = cv2.resize(load_sample("cement_blocks"), SIZE, interpolation=cv2.INTER_AREA)
         save(cwd / "wall.png", np.clip(wall, 0, 1).astype(np.float32))
-        for name in ("alone", "one", "two", "dask"):
-            (cwd / name).mkdir()
+        (cwd / "alone").mkdir()
         # Alone, in this process once warm (the first run loads the kernels).
         batch.warm()
         alone = []
@@ -110,36 +113,55 @@ def main(argv: list[str]) -> None:
         batch.run([f"stains missing.png --source {shlex.quote(SOURCE)} --out x.png"], cwd=cwd,
                   workers=1)
         start_cpu = _children_cpu() - cpu
-        cpu = _children_cpu()
-        t1, one = _timed(_lines("one", args.jobs), cwd, workers=1)
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
-        cpu1, cpu = _children_cpu() - cpu, _children_cpu()
-        t2, _ = _timed(_lines("two", args.jobs), cwd, workers=2)
-        cpu2 = _children_cpu() - cpu
+        # Rounds of the three, one after the other: this virtual machine's cores change speed
+        # over a minute (a job's CPU time varies by up to 1.7x between runs minutes apart),
+        # so each round's ratios compare runs made under the same conditions.
         from distributed import LocalCluster
 
+        times: dict[str, list[float]] = {"one": [], "two": [], "dask": []}
+        cpus: dict[str, float] = {"one": 0.0, "two": 0.0}
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
-            td, _ = _timed(_lines("dask", args.jobs), cwd, scheduler=cluster.scheduler_address)
-        same = (_same_bytes(cwd, "alone", "one", 3) and _same_bytes(cwd, "one", "two", args.jobs)
-                and _same_bytes(cwd, "one", "dask", args.jobs))
+            for r in range(args.rounds):
+                for how, options in (("one", {"workers": 1}), ("two", {"workers": 2}),
+                                     ("dask", {"scheduler": cluster.scheduler_address})):
+                    (cwd / f"{how}{r}").mkdir()
+                    cpu = _children_cpu()
+                    seconds, outcomes = _timed(_lines(f"{how}{r}", args.jobs), cwd, **options)
+                    times[how].append(seconds)
+                    if how in cpus:
+                        cpus[how] += _children_cpu() - cpu
+                    if (r, how) == (0, "one"):
+                        one = outcomes  # RUSAGE_CHILDREN's peak is then its worker's
+                        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+        same = _same_bytes(cwd, "alone", "one0", 3) and all(
+            _same_bytes(cwd, "one0", f"{how}{r}", args.jobs)
+            for how in times for r in range(args.rounds))
     overhead = [o.wall - o.seconds for o in one[1:]]
     work = statistics.median(o.seconds for o in one[1:])
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     note = (f"{args.jobs} jobs `patina stains` at {SIZE[0]} x {SIZE[1]} (seeds 0..{args.jobs - 1}"
             f"); load average before the run {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; after: "
             f"{uptime}{_autogroups()}. Outputs identical in all four ways: {same}.")
+    t1, t2, td = (statistics.median(times[how]) for how in ("one", "two", "dask"))
+    cpu1, cpu2 = (cpus[how] / args.rounds for how in ("one", "two"))
+    speedups = [a / b for a, b in zip(times["one"], times["two"], strict=True)]
+    cluster = [a / b for a, b in zip(times["dask"], times["two"], strict=True)]
     rows = [
         ("alone, in-process (warm)", t_alone * args.jobs, t_alone, 1.0, "", ""),
         ("pool, 1 worker", t1, t1 / args.jobs, 1.0, cpu1 / args.jobs, cpu1 / t1),
         ("pool, 2 workers", t2, t2 / args.jobs, t1 / t2, cpu2 / args.jobs, cpu2 / t2),
         ("LocalCluster, 2 workers x 1 thread", td, td / args.jobs, t1 / td, "", ""),
     ]
-    print_table(f"batch: {args.jobs} stains jobs (alone's total: its median job x the jobs)",
+    print_table(f"batch: {args.jobs} stains jobs, median of {args.rounds} rounds (alone's "
+                "total: its median job x the jobs)",
                 ("how", "wall s", "s per job", "speed-up over 1 worker", "workers' CPU s per job",
                  "cores got (CPU / wall)"), rows, note=note)
-    print(f"2 workers / 1 worker: {t1 / t2:.2f}x (target >= 1.7x on 2 cores); LocalCluster / "
-          f"pool of 2: {td / t2:.2f} (target within 15 %: <= 1.15)")
+    print(f"2 workers / 1 worker, round by round: "
+          f"{', '.join(f'{x:.2f}x' for x in speedups)}; median {statistics.median(speedups):.2f}x"
+          f" (target >= 1.7x on 2 cores); LocalCluster / pool of 2: "
+          f"{', '.join(f'{x:.2f}' for x in cluster)}; median {statistics.median(cluster):.2f} "
+          "(target within 15 %: <= 1.15)")
     print_table("batch: per-job overhead on the pool of 1 (job 1, the kernels' first load, left "
                 "out)", ("measure", "s"),
                 [("job's own work in the worker, median", work),
@@ -148,7 +170,7 @@ def main(argv: list[str]) -> None:
                   statistics.median(overhead)),
                  ("overhead per job, max", max(overhead)),
                  ("pool start and first job's extra ((wall - sum of jobs' walls))",
-                  t1 - sum(o.wall for o in one)),
+                  times["one"][0] - sum(o.wall for o in one)),
                  ("a worker's start, CPU s (spawn, imports, warm-up)", start_cpu)],
                 note="target: overhead per job <= 0.2 s")
     _estimate((cpu2 - 2 * start_cpu) / args.jobs, peak)
