@@ -268,6 +268,54 @@ def test_the_dialog_starts_the_session_process(gimp, tmp_path, monkeypatch):
             _end_bridge(sock)
 
 
+def test_the_dialog_previews_the_job_and_cancel_leaves_the_image(gimp):
+    """Water Stains' dialog (issue 22 point 3): a pane shows the stains over the photo,
+    reduced (the core's preview of the same request), follows a changed argument, and
+    Cancel leaves the image as it was (the preview never touches it)."""
+    import gimp_cases as cases
+    from gi.repository import GimpUi, GLib, Gtk
+
+    from patina.hosts import collect, run_job
+
+    image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
+    before = cases.state(image)
+    procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
+    config = procedure.create_config()
+    config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    config.set_property("color", cases.color(cases.STAIN))
+    shown = []
+
+    def user(dialog):
+        pane = next(w for w in dialog.get_content_area().children if isinstance(w, Gtk.Image))
+        for amount in (None, 120.0):  # as opened, then after a change
+            if amount is not None:
+                config.set_property("water-amount", amount)
+            assert GLib.run_pending() == 1  # one preview for the last change
+            shown.append((amount, pane.pixbuf))
+
+    GimpUi.USER, GimpUi.ANSWER = user, False
+    try:
+        procedure.run(config)
+    finally:
+        GimpUi.USER, GimpUi.ANSWER = None, True
+    plugin = type(procedure.plugin).run.__globals__  # the plug-in script's own names
+    host = plugin["GimpHost"](image, layer)
+    for amount, pixbuf in shown:
+        params = {"color": cases.STAIN} if amount is None else {"color": cases.STAIN,
+                                                                 "water_amount": amount}
+        request = collect(JOBS["water_stains"], host, params)
+        request.preview = plugin["PREVIEW_SIDE"]
+        want = run_job(request).layers[0][1]
+        assert (pixbuf.width, pixbuf.height) == (want.width, want.height)
+        # an image smaller than the pane previews at its own size
+        assert (want.width, want.height) == (layer.get_width(), layer.get_height())
+        assert pixbuf.data == want.data, amount
+    assert shown[0][1].data != shown[1][1].data  # the change shows
+    assert cases.state(image) == before
+
+
 def test_a_switch_greys_the_parameters_it_leaves_unused(gimp):
     """Reflection Matte's dialog: the water colour follows "Estimate the water colour" and
     the wave filter size "Flat water" (each greyed while its switch is on)."""
@@ -402,7 +450,7 @@ def test_the_dialog_has_a_combo_box_per_path_argument(gimp):
     procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
 
     def pick(dialog):  # the user picks "drip" as the source path
-        (grid,) = dialog.get_content_area().children
+        grid = dialog.get_content_area().children[0]  # above the parameters and the preview
         label, combo = grid.rows()[0]
         assert label.text == "Source path (empty: the paths named source...)"
         assert combo.items == [("", "(by name)")] + [(str(p.get_id()), p.get_name())

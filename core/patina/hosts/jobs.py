@@ -27,6 +27,7 @@ __all__ = [
     "JOBS",
     "OUTPUT_KINDS",
     "PARAM_KINDS",
+    "PREVIEWS",
     "REGION",
     "RUNNERS",
     "SEED",
@@ -46,6 +47,9 @@ PARAM_KINDS = ("float", "int", "bool", "choice", "color", "floats")
 #: Output kinds: a new layer above the source, the host's selection, or a file kept with
 #: the image (a GIMP parasite, a Krita annotation) that a later job reads by name.
 OUTPUT_KINDS = ("layer", "selection", "file")
+#: How a job is previewed (:attr:`Job.preview`): not at all, through its session at full
+#: size, or on the image and paths reduced to the preview's size.
+PREVIEWS = ("", "session", "reduced")
 #: How a layer output is blended over what is below it.
 BLEND_MODES = ("normal", "multiply")
 #: Where a layer output is composited: on the sRGB-encoded values, as the core's own
@@ -212,6 +216,12 @@ class Job:
     command : str
         The ``patina`` command of the same method (``stains``), whose options must
         agree with the parameters (the tests check it); empty if there is none.
+    preview : str
+        How the dialogs preview it as a control moves (:data:`PREVIEWS`): ``session``,
+        a run at full size that the job's session makes fast (a new weathering amount, a
+        moved object); ``reduced``, a run on the image and paths reduced to the
+        preview's size (the water's simulation); empty: no preview (the job takes
+        seconds whatever changed: learning from strokes, a matte's fit).
     """
 
     name: str
@@ -221,8 +231,15 @@ class Job:
     params: tuple[Param, ...] = ()
     outputs: tuple[Output, ...] = ()
     command: str = ""
+    preview: str = ""
 
     def __post_init__(self) -> None:
+        if self.preview not in PREVIEWS:
+            raise ValueError(f"Job {self.name}: preview {self.preview!r} is not one of "
+                             f"{PREVIEWS}")
+        if self.preview == "reduced" and {i.role for i in self.inputs} - {"image", "paths"}:
+            raise ValueError(f"Job {self.name}: a reduced preview scales the image and paths "
+                             "only")
         bools = {p.name for p in self.params if p.kind == "bool"}
         for p in self.params:
             if p.unless and p.unless not in bools:

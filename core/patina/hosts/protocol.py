@@ -19,7 +19,8 @@ import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["JobCancelled", "JobError", "Raster", "Request", "Result", "load_request", "load_result",
+__all__ = ["MAX_PREVIEW_SIDE", "JobCancelled", "JobError", "Raster", "Request", "Result",
+           "load_request", "load_result",
            "parse_line", "progress_line", "read_npy", "save_request", "save_result", "write_npy"]
 
 #: numpy dtype strings a raster may have, with their item sizes.
@@ -50,6 +51,9 @@ class JobCancelled(_Cancelled):
     it to stop the core, and :func:`patina.hosts.run_job` raises it for any
     ``Cancelled``.
     """
+
+#: The largest preview a request may ask for (:attr:`Request.preview`).
+MAX_PREVIEW_SIDE = 4096
 
 
 @dataclass(frozen=True)
@@ -129,6 +133,11 @@ class Request:
     layer_alpha : bool
         Give every result layer an alpha channel (opaque where the job gives none), as the
         host's new layers have one.
+    preview : int
+        0: run the job. Else the longest side, in pixels, of a preview of it: the result
+        is then one 8-bit RGB layer ``preview`` of at most that size, the job's layers
+        composited over the image as the host would show them (the job's
+        :attr:`~patina.hosts.jobs.Job.preview` says how it is made).
     """
 
     job: str
@@ -140,6 +149,7 @@ class Request:
     document: str = ""
     layer_dtype: str = "<f4"
     layer_alpha: bool = False
+    preview: int = 0
 
 
 @dataclass
@@ -233,6 +243,7 @@ def save_request(folder: str | Path, request: Request, version: str) -> None:
     doc = {"version": version, "job": request.job, "params": request.params,
            "paths": request.paths, "values": request.values, "document": request.document,
            "layer_dtype": request.layer_dtype, "layer_alpha": request.layer_alpha,
+           "preview": request.preview,
            "rasters": _write_rasters(folder, "in", request.rasters),
            "files": _write_files(folder, "in", request.files)}
     (folder / REQUEST_FILE).write_text(json.dumps(doc), encoding="utf-8")
@@ -247,7 +258,7 @@ def load_request(folder: str | Path) -> tuple[Request, str]:
         files = {key: (folder / name).read_bytes() for key, name in doc["files"].items()}
         request = Request(doc["job"], doc["params"], rasters, doc["paths"], doc["values"], files,
                           doc["document"], doc.get("layer_dtype", "<f4"),
-                          doc.get("layer_alpha", False))
+                          doc.get("layer_alpha", False), doc.get("preview", 0))
         _check_request(request)
         return request, doc["version"]
     except (OSError, ValueError, KeyError, TypeError, AttributeError, struct.error) as err:
@@ -264,6 +275,9 @@ def _check_request(request: Request) -> None:
         raise TypeError("document must be a file name")
     if request.layer_dtype not in DTYPES or not isinstance(request.layer_alpha, bool):
         raise ValueError(f"layer_dtype must be one of {sorted(DTYPES)} and layer_alpha a bool")
+    if not isinstance(request.preview, int) or isinstance(request.preview, bool) or \
+            not 0 <= request.preview <= MAX_PREVIEW_SIDE:
+        raise ValueError(f"preview must be a side of 0 to {MAX_PREVIEW_SIDE} pixels")
     for role, lines in request.paths.items():
         for line in lines:
             if len(line) < 1 or any(len(p) != 2 or not all(

@@ -31,6 +31,7 @@ import sys
 import threading
 from collections import OrderedDict
 from collections.abc import Mapping
+from dataclasses import replace
 
 import numpy as np
 
@@ -42,7 +43,7 @@ from .jobs import RUNNERS, Job, get_job
 from .protocol import JobCancelled, JobError, Raster, Request, Result
 from .roles import ROLES, check_params
 
-__all__ = ["MAX_SESSIONS", "clear_sessions", "fingerprint", "from_array", "pack_file",
+__all__ = ["MAX_SESSIONS", "clear_sessions", "composite", "fingerprint", "from_array", "pack_file",
            "run_job", "session", "svg_strokes", "to_array", "unpack_file", "warm",
            "warm_in_background", "within_region"]
 
@@ -206,6 +207,8 @@ def run_job(request: Request, progress: Progress = None) -> Result:
         job = get_job(request.job)
     except KeyError as err:
         raise JobError(str(err.args[0])) from None
+    if request.preview:
+        return _preview(job, request, progress)
     params = check_params(job, request.params)
     arrays = {key: to_array(r) for key, r in request.rasters.items()}
     if "image" not in arrays:
@@ -224,6 +227,60 @@ def run_job(request: Request, progress: Progress = None) -> Result:
             raise JobError(f"{job.label}: {err}") from None
         raise
     return _result(job, outputs, arrays["image"].shape[:2], request)
+
+
+def _reduced(request: Request, scale: float) -> Request:
+    """``request`` with its image and paths scaled by ``scale`` (a reduced preview's)."""
+    import cv2
+
+    image = to_array(request.rasters["image"])
+    size = (max(1, round(image.shape[1] * scale)), max(1, round(image.shape[0] * scale)))
+    small = cv2.resize(image, size, interpolation=cv2.INTER_AREA).reshape(
+        size[1], size[0], image.shape[2])
+    # Pixel centres: x + 0.5 scales to x' + 0.5.
+    paths = {role: [[[(x + 0.5) * scale - 0.5, (y + 0.5) * scale - 0.5] for x, y in line]
+                    for line in lines] for role, lines in request.paths.items()}
+    return replace(request, rasters={**request.rasters, "image": from_array(small)},
+                   paths=paths, document=request.document and f"{request.document}:preview",
+                   preview=0, layer_dtype="<f4", layer_alpha=False)
+
+
+def composite(job: Job, image: np.ndarray, layers: list[tuple[str, np.ndarray]]) -> np.ndarray:
+    """The job's ``layers`` (bottom first) over ``image`` with their outputs' blend modes and
+    opacities, on the sRGB-encoded values (every job's layers composite there): RGB float32,
+    what a host's flattened image shows."""
+    base = split_alpha(image)[0]
+    out = (np.repeat(base, 3, axis=2) if base.shape[2] == 1 else base[:, :, :3]).copy()
+    for name, layer in layers:
+        output = job.output(name)
+        color, alpha = split_alpha(layer)
+        color = np.repeat(color, 3, axis=2) if color.shape[2] == 1 else color[:, :, :3]
+        a = output.opacity * (np.ones(color.shape[:2], np.float32) if alpha is None
+                              else alpha[:, :, 0])[:, :, None]
+        top = out * color if output.blend == "multiply" else color
+        out = (1 - a) * out + a * top
+    return out.astype(np.float32)
+
+
+def _preview(job: Job, request: Request, progress: Progress) -> Result:
+    """The preview of ``request`` (:attr:`Request.preview`): one 8-bit RGB layer."""
+    import cv2
+
+    if not job.preview:
+        raise JobError(f"{job.label} has no preview (it takes seconds whatever changed)")
+    shape = request.rasters["image"].shape if "image" in request.rasters else None
+    if shape is None:
+        raise JobError(f"{job.label}: no image layer was given")
+    scale = min(1.0, request.preview / max(shape[:2]))
+    run = _reduced(request, scale) if job.preview == "reduced" and scale < 1 else replace(
+        request, preview=0, layer_dtype="<f4", layer_alpha=False)
+    result = run_job(run, progress)
+    image = to_array(run.rasters["image"])
+    shown = composite(job, image, [(n, to_array(r)) for n, r in result.layers])
+    size = (max(1, round(shape[1] * scale)), max(1, round(shape[0] * scale)))
+    if shown.shape[:2] != size[::-1]:
+        shown = cv2.resize(shown, size, interpolation=cv2.INTER_AREA)
+    return Result(layers=[("preview", from_array(shown, "|u1"))])
 
 
 def svg_strokes(svgs: list[str]) -> list[list[tuple[list, list, bool]]]:

@@ -39,6 +39,10 @@ from gi.repository import Babl, Gegl, Gimp, Gio, GLib, GObject  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MENU = "<Image>/Filters/Patina"
+# The dialogs' preview pane: its longest side, and how long after the last change of an
+# argument it runs (a drag sends a change per step).
+PREVIEW_SIDE = 360
+PREVIEW_DELAY_MS = 60
 HELP_DOMAIN = "patina"  # the plug-in's help domain (GIMP's own manual is "gimp-help")
 # babl colour models by channel count: colours are sRGB-encoded (primed); one channel is a
 # mask (the selection), which is coverage, not light: linear "Y".
@@ -417,6 +421,71 @@ def _add_path_combos(dialog, config, image, job):
         grid.show_all()
 
 
+def _request(job, host, config):
+    """The job's request from the dialog's (or the script's) arguments."""
+    chosen = {c.name: config.get_property(hosts.property_name(c)) for c in hosts.choices(job)}
+    return hosts.collect(job, host, _params(job, config), chosen=chosen,
+                         document=f"gimp-image-{host.gimp_image.get_id()}-"
+                         f"{host.gimp_layer.get_id()}")
+
+
+def _add_preview(dialog, config, host, job):
+    """A pane at the foot of ``dialog`` that shows the job's result over the photograph as
+    its arguments change (a preview run of the session process, :attr:`Request.preview`),
+    with the message of what is missing when it cannot run. The image is not touched, so
+    Cancel leaves it, and its undo history, as it was. Returns the function that stops it
+    when the dialog ends."""
+    gi.require_version("Gtk", "3.0")
+    gi.require_version("GdkPixbuf", "2.0")
+    from gi.repository import GdkPixbuf, Gtk
+
+    picture, status = Gtk.Image(), Gtk.Label(label="")
+    status.set_line_wrap(True)
+    status.set_xalign(0.0)
+    content = dialog.get_content_area()
+    for widget in (picture, status):
+        content.pack_start(widget, False, False, 0)
+        widget.show()
+    pending = []
+
+    def update():
+        pending.clear()
+        try:
+            request = _request(job, host, config)
+            request.preview = PREVIEW_SIDE
+            bridge = _session_bridge()
+            try:
+                raster = bridge.run(request).layers[0][1]
+            finally:
+                bridge.close()
+        except hosts.JobError as err:
+            status.set_text(f"Preview: {err}")
+            return False
+        picture.set_from_pixbuf(GdkPixbuf.Pixbuf.new_from_bytes(
+            GLib.Bytes.new(raster.data), GdkPixbuf.Colorspace.RGB, False, 8, raster.width,
+            raster.height, raster.width * 3))
+        status.set_text("")
+        return False  # once per change
+
+    def changed(*_):
+        # A drag sends many changes: the preview follows the last one.
+        for source in pending:
+            GLib.source_remove(source)
+        pending[:] = [GLib.timeout_add(PREVIEW_DELAY_MS, update)]
+
+    handler = config.connect("notify", changed)
+    changed()
+
+    def stop():
+        """The dialog has ended: no preview may run after it."""
+        config.disconnect(handler)
+        for source in pending:
+            GLib.source_remove(source)
+        pending.clear()
+
+    return stop
+
+
 def _failure(procedure, status, message):
     return procedure.new_return_values(status, GLib.Error(message))
 
@@ -465,11 +534,16 @@ class Patina(Gimp.PlugIn):
             dialog.fill([hosts.property_name(c) for c in hosts.choices(job) if c.kind != "path"]
                         + [hosts.property_name(p) for p in job.params])
             _add_path_combos(dialog, config, image, job)
+            stop_preview = (_add_preview(dialog, config, GimpHost(image, drawables[0]), job)
+                            if job.preview and len(drawables) == 1
+                            and isinstance(drawables[0], Gimp.Layer) else None)
             for param in job.params:  # greyed while its switch makes it unused
                 if param.unless:
                     dialog.set_sensitive(hosts.property_name(param), True, config,
                                          hosts.property_name(job.param(param.unless)), True)
             accepted = dialog.run()
+            if stop_preview is not None:
+                stop_preview()
             dialog.destroy()
             if not accepted:
                 return procedure.new_return_values(Gimp.PDBStatusType.CANCEL, GLib.Error())
@@ -479,10 +553,7 @@ class Patina(Gimp.PlugIn):
         layer = drawables[0]
         host = GimpHost(image, layer)
         try:
-            chosen = {c.name: config.get_property(hosts.property_name(c))
-                      for c in hosts.choices(job)}
-            request = hosts.collect(job, host, _params(job, config), chosen=chosen,
-                                    document=f"gimp-image-{image.get_id()}-{layer.get_id()}")
+            request = _request(job, host, config)
             # the new layers are RGBA at the image's precision: written as they come
             request.layer_dtype, request.layer_alpha = host.native or "<f4", True
             progress = _progress(job)

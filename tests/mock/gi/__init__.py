@@ -1,7 +1,7 @@
 """Mock of PyGObject's ``gi`` for GIMP 3's API: see ``tests/mock/README.md``."""
 
 _VERSIONS = {"Gimp": "3.0", "GimpUi": "3.0", "Gegl": "0.4", "Babl": "0.1", "Gio": "2.0",
-             "Gtk": "3.0"}
+             "Gtk": "3.0", "GdkPixbuf": "2.0"}
 
 
 def require_version(namespace: str, version: str) -> None:

@@ -110,7 +110,7 @@ def _full_layer(pixels: np.ndarray, offset: tuple[int, int], shape: tuple[int, i
             Input("file", MATTE, help="the matte Reflection Matte kept with the image")),
     params=job_params(COMPOSITE_SPEC),
     outputs=(COMPOSITE,),
-    command="reflection-composite",
+    preview="session", command="reflection-composite",
 ))
 def reflection_composite(inputs, params, session, progress):
     from ...reflection import ReflectionMatte, ReflectionObject

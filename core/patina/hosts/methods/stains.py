@@ -24,7 +24,7 @@ LAYER = Output("layer", "Patina water stains", "the deposits on transparency, in
                          help="paths named 'source...' where the water starts")),
     params=(*job_params(SPEC, (*USER_PARAMETERS, "color")), SEED),
     outputs=(LAYER,),
-    command="stains",
+    preview="reduced", command="stains",
 ))
 def water_stains(inputs, params, session, progress):
     from ...stains import water_stains

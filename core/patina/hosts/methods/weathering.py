@@ -63,7 +63,7 @@ WEATHERED = _layer("Patina weathered")
     params=(_amount("Weathering time: 0 leaves the layer as it is, 1 weathers every pixel "
                     "fully."), DETAILS, SEED),
     outputs=(WEATHERED,),
-    command="weather",
+    preview="session", command="weather",
 ))
 def weather_job(inputs, params, session, progress):
     state = _session(session, inputs, params, progress)
@@ -82,7 +82,7 @@ DEWEATHERED = _layer("Patina deweathered")
     params=(_amount("Time going back: 1 takes every pixel to the least weathered state."),
             DETAILS, SEED),
     outputs=(DEWEATHERED,),
-    command="deweather",
+    preview="session", command="deweather",
 ))
 def deweather_job(inputs, params, session, progress):
     state = _session(session, inputs, params, progress)
@@ -105,7 +105,7 @@ BRUSHED = _layer("Patina weathering brush")
             Param("mode", "Mode", "choice", "weather", choices=MODES,
                   help="Weather or deweather under the brush."), DETAILS, SEED),
     outputs=(BRUSHED,),
-    command="weather",
+    preview="session", command="weather",
 ))
 def weathering_brush(inputs, params, session, progress):
     state = _session(session, inputs, params, progress)

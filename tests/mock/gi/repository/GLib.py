@@ -1,4 +1,5 @@
-"""GLib: errors and byte buffers."""
+"""GLib: errors, byte buffers and timeouts (run by the test with :func:`run_pending`, as
+GTK's main loop would while a dialog is open)."""
 
 
 class Error(Exception):
@@ -22,3 +23,28 @@ class Bytes:
 
     def get_size(self) -> int:
         return len(self._data)
+
+
+_TIMEOUTS: dict[int, tuple] = {}  # source id -> (function, args)
+
+
+def timeout_add(interval: int, function, *args) -> int:
+    source = 1 + max(_TIMEOUTS, default=0)
+    _TIMEOUTS[source] = (function, args)
+    return source
+
+
+def source_remove(source: int) -> bool:
+    return _TIMEOUTS.pop(source, None) is not None
+
+
+def run_pending() -> int:
+    """Run the timeouts added so far, as their intervals passed; returns how many ran."""
+    ran = 0
+    for source in sorted(_TIMEOUTS):
+        entry = _TIMEOUTS.pop(source, None)
+        if entry is not None:
+            if entry[0](*entry[1]):  # True: again, at the next interval
+                _TIMEOUTS[source] = entry
+            ran += 1
+    return ran

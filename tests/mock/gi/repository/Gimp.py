@@ -584,6 +584,7 @@ class ProcedureConfig:
     def __init__(self, procedure: ImageProcedure):
         self.procedure = procedure
         self._values = {"run-mode": RunMode.NONINTERACTIVE, "image": None, "drawables": []}
+        self._notify: list = []
         for name, (kind, default, _) in procedure.arguments.items():
             self._values[name] = default.duplicate() if kind == "color" else default
 
@@ -594,6 +595,18 @@ class ProcedureConfig:
         if name in self.procedure.arguments:
             self.procedure.arguments[name][2](value)
         self._values[name] = value
+        for handler in self._notify:
+            handler(self, name)
+
+    def connect(self, signal: str, handler) -> int:
+        # GObject's "notify": called with (config, pspec) after a property changes.
+        if signal != "notify":
+            raise TypeError(f"unknown signal name: {signal}")
+        self._notify.append(handler)
+        return id(handler)
+
+    def disconnect(self, handler_id: int) -> None:
+        self._notify = [h for h in self._notify if id(h) != handler_id]
 
     def get_property(self, name: str):
         return self._values[name]

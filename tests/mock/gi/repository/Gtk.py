@@ -1,5 +1,6 @@
-"""Gtk 3: the few widgets the plug-in's dialog adds itself (its path combo boxes), without a
-screen. Each keeps what it shows, for tests; ``changed`` handlers run as the user's choice."""
+"""Gtk 3: the few widgets the plug-in's dialog adds itself (its path combo boxes, its
+preview), without a screen. Each keeps what it shows, for tests; ``changed`` handlers run as
+the user's choice."""
 
 from __future__ import annotations
 
@@ -14,6 +15,9 @@ class Widget:
     def show_all(self) -> None:
         self.shown = True
 
+    def show(self) -> None:
+        self.shown = True
+
 
 class Label(Widget):
     def __init__(self, label: str = ""):
@@ -22,6 +26,23 @@ class Label(Widget):
 
     def set_xalign(self, xalign: float) -> None:
         self.xalign = xalign
+
+    def set_line_wrap(self, wrap: bool) -> None:
+        pass
+
+    def set_text(self, text: str) -> None:
+        self.text = text
+
+
+class Image(Widget):
+    """What it shows: the last pixbuf set (a GdkPixbuf.Pixbuf of the mock)."""
+
+    def __init__(self):
+        super().__init__()
+        self.pixbuf = None
+
+    def set_from_pixbuf(self, pixbuf) -> None:
+        self.pixbuf = pixbuf
 
 
 class ComboBoxText(Widget):
