@@ -14,7 +14,7 @@ from pathlib import Path
 
 from PIL import Image
 from root import Root, build
-from ui import gimp_ui
+from ui import gimp_ui, poll
 
 FILTERS_AT = (425, 12)
 PATINA_AT = (449, 490)
@@ -37,7 +37,11 @@ def main(argv):
             dialog = on_display("xdotool", "search", "--onlyvisible", "--name",
                                 "Patina: Water Stains").split()[0]
             on_display("xdotool", "windowsize", main_window, "1280", "800")
-            on_display("xdotool", "windowmove", dialog, "330", "130")
+            # The preview pane fills once the session process has loaded the methods: the
+            # dialog grows then.
+            height = display.geometry(dialog)[3]
+            poll(lambda: display.geometry(dialog)[3] > height, 90)
+            on_display("xdotool", "windowmove", dialog, "330", "20")
             on_display("xdotool", "mousemove", "--sync", "1270", "790")  # no tooltip
             time.sleep(1.5)
             root.host_path(dialog_shot).unlink(missing_ok=True)

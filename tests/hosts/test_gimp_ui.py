@@ -9,6 +9,7 @@ import json
 import os
 import time
 
+import numpy as np
 import pytest
 from root import Root, build
 from ui import GIMP_LOG, gimp_ui, poll
@@ -204,3 +205,31 @@ def test_help_opens_patinas_page_of_the_filter(root):
     assert url.endswith("/patina-gimp/help/en/segment.html"), url
     page = root.host_path(url.removeprefix("file://")).read_text(encoding="utf-8")
     assert "<h1>Segment by Scribbles</h1>" in page
+
+
+def test_the_dialog_previews_and_follows_a_changed_argument(root):
+    """Water Stains' dialog (issue 22 point 3): its preview pane fills once the session
+    process runs (the dialog grows, and stays on the 1280 x 800 screen); the keyboard
+    changes an argument and the pane follows; Escape leaves the image."""
+    ready = "/tmp/patina-ui-ready"
+    code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', 'patina-water-stains')"
+    with gimp_ui(root, code, ready) as display:
+        dialog = display.window("Patina: Water Stains", timeout=90)
+        height = display.geometry(dialog)[3]
+        assert poll(lambda: display.geometry(dialog)[3] > height, 90), "no preview shown"
+        display.run("xdotool", "windowmove", dialog, "0", "0")
+        x, y, w, h = display.geometry(dialog)
+        assert y + h <= 800, (x, y, w, h)
+        before = display.settled()[y:y + h, x:x + w]
+        # Tab goes from the dialog's start through the source, terminal and mesh path combos
+        # to Water amount (its text selected), where a new value is typed.
+        display.key(dialog, "Tab", "Tab", "Tab", "Tab")
+        display.run("xdotool", "type", "4000")
+        display.key(dialog, "Tab")
+        changed = poll(lambda: np.mean(np.abs(
+            display.settled()[y:y + h, x:x + w].astype(int) - before).max(axis=2) > 24)
+            > 0.01, 30)
+        display.key(dialog, "Escape")
+    log = root.host_path(GIMP_LOG).read_text(errors="replace")
+    assert "Traceback" not in log, log[-4000:]
+    assert changed, "the preview did not follow the change"

@@ -41,7 +41,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 MENU = "<Image>/Filters/Patina"
 # The dialogs' preview pane: its longest side, and how long after the last change of an
 # argument it runs (a drag sends a change per step).
-PREVIEW_SIDE = 360
+PREVIEW_SIDE = 256  # the dialog stays within a 1280 x 800 screen
 PREVIEW_DELAY_MS = 60
 HELP_DOMAIN = "patina"  # the plug-in's help domain (GIMP's own manual is "gimp-help")
 # babl colour models by channel count: colours are sRGB-encoded (primed); one channel is a
