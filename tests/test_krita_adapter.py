@@ -10,6 +10,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -279,6 +280,29 @@ def test_warm_up_failure_is_one_line_on_stderr(monkeypatch, capsys):
     run.warm_in_background().join(10)
     assert capsys.readouterr().err == ("patina: loading the methods failed: ImportError: "
                                        "no torch here\n")
+
+
+@pytest.mark.parametrize("mode", ["in-process", "bridge"])
+def test_preview_is_the_cores_and_leaves_the_document(mode, request):
+    """The docker's pane (issue 22 point 3): the core's preview of the same request, in
+    both modes, with the document and its undo history untouched."""
+    if mode == "bridge":
+        request.getfixturevalue("bridge_mode")
+    doc, photo = stains_doc()
+    doc.history.clear()
+    before = [n.name() for n in doc.rootNode().childNodes()]
+    shown = adapter.preview("water_stains", doc, node=photo, side=20, water_amount=60.0)
+    line = (np.array([[4.0, 3.0], [34.0, 3.0]]) + 0.5) * 0.5 - 0.5  # 144 ppi; halved
+    small = cv2.resize(stored(photo)[:, :, :3].astype(np.float32), (20, 14),
+                       interpolation=cv2.INTER_AREA)
+    want = patina.water_stains(small, [line], water_amount=60.0, seed=0).composite
+    got = np.frombuffer(shown.data, np.uint8).reshape(shown.shape)
+    assert shown.shape == (14, 20, 3)
+    assert np.abs(got.astype(int) - np.rint(np.clip(want, 0, 1) * 255)).max() <= 1
+    assert [n.name() for n in doc.rootNode().childNodes()] == before and doc.history == []
+    other, node = make_doc()
+    with pytest.raises(adapter.hosts.JobError, match="has no preview"):
+        adapter.preview("segment", other, node=node, side=20)
 
 
 def weathering_doc():

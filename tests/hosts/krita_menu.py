@@ -14,6 +14,7 @@ in the JSON file ``PATINA_KRITA_MENU`` names, and quits.
 import json
 import os
 import sys
+import time
 import traceback
 
 from krita import Krita
@@ -77,6 +78,15 @@ def click(window, job):
     def disabled():
         return [docker.form.labelForField(w).text() for w in fields if not w.isEnabled()]
 
+    # The preview pane runs once the fields have settled (its timer): wait for it.
+    end = time.time() + 60
+    while docker._preview_timer.isActive() and time.time() < end:
+        QApplication.processEvents()
+        time.sleep(0.02)
+    pixmap = docker.preview.pixmap()
+    preview = {"shown": docker.preview.isVisible(), "text": docker.preview.text(),
+               "size": None if pixmap is None or pixmap.isNull()
+               else [pixmap.width(), pixmap.height()]}
     handler = _Opened()  # what Help asks the desktop to open (instead of a browser)
     QDesktopServices.setUrlHandler("file", handler, "open")
     try:
@@ -106,6 +116,7 @@ def click(window, job):
             "paint_layers": [] if document is None else [
                 n.name() for n in document.rootNode().childNodes() if n.type() == "paintlayer"],
             "help": opened, "help_title": _title(opened[0]) if opened else None,
+            "preview": preview,
             "visible": docker.isVisible(), "status": docker.status.text(),
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,

@@ -41,6 +41,10 @@ def show():
     docker = patina_krita.docker(window)
     docker.choose("water_stains")
     patina_krita.run("water_stains", doc, node=photo, **docker.values())
+    # The photograph active again once Krita has made the new layer active (it does so
+    # after the run returns), then the docker's preview on it.
+    QTimer.singleShot(1000, lambda: doc.setActiveNode(photo))
+    QTimer.singleShot(2000, docker.schedule_preview)
     doc.refreshProjection()
     QApplication.processEvents()
 
@@ -48,7 +52,7 @@ def show():
         QApplication.primaryScreen().grabWindow(0).save(out, "PNG")
         os._exit(0)
 
-    QTimer.singleShot(3000, grab)
+    QTimer.singleShot(8000, grab)  # the preview's first run loads the methods
 
 
 def start():

@@ -54,6 +54,17 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
         assert [p.rsplit("/", 3)[-3:] for p in clicked["help"]] == [
             ["help", "en", f"{clicked['job']}.html"]], clicked
         assert clicked["help_title"] == JOBS[clicked["job"]].label, clicked
+        # The preview pane shows for the jobs that have one (issue 22 point 3); the menu's
+        # photo has no source line, so Water Stains' pane says what is missing.
+        pane = clicked["preview"]
+        assert pane["shown"] == bool(JOBS[clicked["job"]].preview), clicked
+        if clicked["job"] == "water_stains":
+            assert pane["size"] is None, clicked
+            if files:  # the job's own message, naming the missing source line
+                assert pane["text"].startswith("Preview: Water Stains"), clicked
+                assert "source" in pane["text"], clicked
+            else:
+                assert pane["text"] == "Preview: open an image.", clicked
     # A switch greys the field it leaves unused: the water colour while it is estimated,
     # the wave filter size for flat water (Reflection Matte's two switches flipped in turn).
     matte = [c for c in report["windows"] if c["job"] == "reflection_matte"]

@@ -33,7 +33,8 @@ from array import array
 from krita import Krita, Selection
 
 __all__ = ["BY_NAME", "KritaHost", "apply", "choice_items", "chosen_item", "hosts", "mode",
-           "named_key", "read_rgba", "run", "svg_strokes", "target_node", "to_document_space"]
+           "named_key", "prepare", "preview", "read_rgba", "run", "svg_strokes", "target_node",
+           "to_document_space"]
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 #: The colour space the core works in: sRGB-encoded float.
@@ -485,6 +486,29 @@ def run(method: str, document=None, /, *, node=None, progress=None, **params) ->
     JobCancelled
         ``progress`` cancelled the job; the document is unchanged.
     """
+    job, document, node, request = _request(method, document, node, params)
+    return apply(document, node, job, _run(request, progress))
+
+
+def preview(method: str, document=None, /, *, node=None, side: int = 256, **params):
+    """The job's result over the layer, at most ``side`` pixels wide and high, as the docker's
+    preview pane shows it (``patina.hosts.Request.preview``); the document is not touched.
+
+    Takes ``run``'s arguments; returns an 8-bit RGB ``patina.hosts.Raster``.
+
+    Raises
+    ------
+    JobError
+        Bad inputs or parameters, or a job without a preview (its message).
+    """
+    _, _, _, request = _request(method, document, node, params)
+    request.preview = side
+    return _run(request, None).layers[0][1]
+
+
+def _request(method, document, node, params):
+    """(job, document, node, request) of ``run``'s arguments; ``params`` keeps the job's
+    parameters (the chosen layers and paths are taken out)."""
     try:
         job = hosts.get_job(method)
     except KeyError as err:
@@ -495,9 +519,13 @@ def run(method: str, document=None, /, *, node=None, progress=None, **params) ->
     chosen = {name: params.pop(name) for name in names & set(params)}
     request = hosts.collect(job, KritaHost(document, node), params, chosen=chosen,
                             document=session_key(document, node))
-    result = run_job(request, progress) if run_job is not None else _bridge().run(request,
-                                                                                     progress)
-    return apply(document, node, job, result)
+    return job, document, node, request
+
+
+def _run(request, progress):
+    """The request's result, in Krita's Python or the kept bridge."""
+    return run_job(request, progress) if run_job is not None else _bridge().run(request,
+                                                                                progress)
 
 
 def session_key(document, node) -> str:

@@ -10,8 +10,8 @@ combo box of the document's layers or paths for each input it reads
 from __future__ import annotations
 
 from krita import DockWidget, Extension, Krita
-from PyQt5.QtCore import QUrl
-from PyQt5.QtGui import QColor, QDesktopServices
+from PyQt5.QtCore import Qt, QTimer, QUrl, pyqtSignal
+from PyQt5.QtGui import QColor, QDesktopServices, QImage, QPixmap
 from PyQt5.QtWidgets import (
     QApplication,
     QCheckBox,
@@ -41,10 +41,15 @@ from .adapter import (
     mode,
     named_key,
     prepare,
+    preview,
     run,
 )
 
 DOCKER_ID = "patina_docker"
+#: The docker's preview pane: its longest side, and how long after the last change of a
+#: field it runs.
+PREVIEW_SIDE = 256
+PREVIEW_DELAY_MS = 60
 MENU_ID = "patina"
 #: What the docker says of where the work runs, by :func:`mode`.
 _WHERE = {"in-process": "Patina runs inside Krita.",
@@ -57,7 +62,10 @@ def _decimals(param) -> int:
 
 
 class ColorButton(QPushButton):
-    """A button showing an RGB colour in [0, 1]; clicking it opens Qt's colour dialog."""
+    """A button showing an RGB colour in [0, 1]; clicking it opens Qt's colour dialog.
+    ``changed`` is sent when the user picks a colour."""
+
+    changed = pyqtSignal()
 
     def __init__(self, rgb, parent=None):
         super().__init__(parent)
@@ -78,6 +86,7 @@ class ColorButton(QPushButton):
         color = QColorDialog.getColor(QColor.fromRgbF(*self._rgb), self, self.toolTip())
         if color.isValid():
             self.set_value([color.redF(), color.greenF(), color.blueF()])
+            self.changed.emit()
 
 
 class ChoiceBox(QComboBox):
@@ -157,6 +166,19 @@ def make_field(param):
     return widget, read
 
 
+def _changed_signal(widget):
+    """The signal a field sends when the user changes it."""
+    if isinstance(widget, QCheckBox):
+        return widget.toggled
+    if isinstance(widget, (QSpinBox, QDoubleSpinBox)):
+        return widget.valueChanged
+    if isinstance(widget, QComboBox):
+        return widget.currentIndexChanged
+    if isinstance(widget, QLineEdit):
+        return widget.textChanged
+    return widget.changed  # ColorButton
+
+
 class PatinaDocker(DockWidget):
     """The chosen job's parameters, Run, a progress bar and Cancel."""
 
@@ -189,6 +211,21 @@ class PatinaDocker(DockWidget):
         scroll.setFrameShape(QScrollArea.NoFrame)
         scroll.setWidget(self.fields)
         layout.addWidget(scroll, 1)
+        # The preview pane: the job's result over the layer as the fields change, for the
+        # jobs fast enough to follow a control (hosts.Job.preview); the document is not
+        # touched (no layer, no undo step) until Run.
+        self.preview_box = QCheckBox("Preview")
+        self.preview_box.setChecked(True)
+        self.preview_box.toggled.connect(self.schedule_preview)
+        layout.addWidget(self.preview_box)
+        self.preview = QLabel()
+        self.preview.setWordWrap(True)
+        self.preview.setAlignment(Qt.AlignCenter)
+        layout.addWidget(self.preview)
+        self._preview_timer = QTimer(self)
+        self._preview_timer.setSingleShot(True)
+        self._preview_timer.setInterval(PREVIEW_DELAY_MS)
+        self._preview_timer.timeout.connect(self.update_preview)
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
@@ -251,6 +288,43 @@ class PatinaDocker(DockWidget):
                 switch, widget = widgets[param.unless], widgets[param.name]
                 widget.setEnabled(not switch.isChecked())
                 switch.toggled.connect(lambda on, w=widget: w.setEnabled(not on))
+        for widget in [*widgets.values(), *self._choices.values()]:
+            _changed_signal(widget).connect(self.schedule_preview)
+        self.preview_box.setVisible(bool(job.preview))
+        self._clear_preview()
+        self.preview.setVisible(bool(job.preview))
+        self.schedule_preview()
+
+    def schedule_preview(self, *_) -> None:
+        """Preview again once the fields have not changed for a moment (a drag sends many
+        changes)."""
+        if self.job().preview and self.preview_box.isChecked():
+            self._preview_timer.start()
+        else:
+            self._preview_timer.stop()
+            self._clear_preview()
+
+    def _clear_preview(self) -> None:
+        self.preview.clear()
+        self.preview.setMinimumHeight(0)
+
+    def update_preview(self) -> None:
+        """The shown job's preview on the active layer, or why there is none."""
+        job, document = self.job(), Krita.instance().activeDocument()
+        self._clear_preview()
+        if document is None:
+            self.preview.setText("Preview: open an image.")
+            return
+        try:
+            raster = preview(job.name, document, side=PREVIEW_SIDE, **self.values(),
+                             **self.chosen())
+        except hosts.JobError as err:
+            self.preview.setText(f"Preview: {err}")
+            return
+        image = QImage(raster.data, raster.width, raster.height, 3 * raster.width,
+                       QImage.Format_RGB888)
+        self.preview.setPixmap(QPixmap.fromImage(image))  # a copy: raster.data may go
+        self.preview.setMinimumHeight(raster.height)  # the fields scroll above it instead
 
     def open_help(self) -> None:
         """The job's page (:mod:`patina.hosts.help`, written by install-plugin) in the
