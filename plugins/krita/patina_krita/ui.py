@@ -48,7 +48,7 @@ from .adapter import (
 DOCKER_ID = "patina_docker"
 #: The docker's preview pane: its longest side, and how long after the last change of a
 #: field it runs.
-PREVIEW_SIDE = 256
+PREVIEW_SIDE = 180  # a docker shares its height with the fields and the Layers docker
 PREVIEW_DELAY_MS = 60
 MENU_ID = "patina"
 #: What the docker says of where the work runs, by :func:`mode`.
@@ -200,11 +200,12 @@ class PatinaDocker(DockWidget):
         # list, Run and the status stay in view.
         self.fields = QWidget()
         inner = QVBoxLayout(self.fields)
+        self.form = QFormLayout()
+        inner.addLayout(self.form)
+        # What the job does, under its fields: the fields come first in a short docker.
         self.help = QLabel()
         self.help.setWordWrap(True)
         inner.addWidget(self.help)
-        self.form = QFormLayout()
-        inner.addLayout(self.form)
         inner.addStretch(1)
         scroll = QScrollArea()
         scroll.setWidgetResizable(True)
