@@ -65,7 +65,12 @@ arrays); ``Input("layers_by_prefix", "object")`` gives every layer named
 ``object...`` as :class:`PlacedLayer` (name, pixels, offset). A new input
 role is one :func:`role` handler in :mod:`.roles`, with the :class:`Choice`
 entries of what the user may pick instead of the named item (the plug-ins make
-their procedure arguments and combo boxes from :func:`choices`).
+their procedure arguments and combo boxes from :func:`choices`). A job fast
+enough to follow a control says how the dialogs preview it with
+``Job(preview="session")`` (its session makes a change fast) or ``"reduced"``
+(it runs on its image and paths reduced to the pane; those roles only); the
+hosts ask for a preview with :attr:`Request.preview` and :func:`run_job`
+composites its layers over the image.
 
 Adding a method takes: its core package (``core/patina/<method>/``, validating
 its parameters with :func:`patina.validate.check_parameters` and its spec), one
