@@ -305,6 +305,25 @@ def test_preview_is_the_cores_and_leaves_the_document(mode, request):
         adapter.preview("segment", other, node=node, side=20)
 
 
+def test_the_inputs_fingerprint_follows_the_canvas():
+    """What the docker watches to preview again without a field changing: the same document
+    gives the same digest; a new source line or paint on the photograph changes it."""
+    doc, photo = stains_doc()
+    first = adapter.inputs_fingerprint("water_stains", doc, node=photo, water_amount=60.0)
+    assert adapter.inputs_fingerprint("water_stains", doc, node=photo,
+                                      water_amount=60.0) == first
+    more = doc.createVectorLayer("source 2")
+    more.add_path("path0", "M 2 8 L 17 8")
+    doc.rootNode().addChildNode(more, photo)
+    second = adapter.inputs_fingerprint("water_stains", doc, node=photo, water_amount=60.0)
+    assert second != first
+    pixels = np.round(stored(photo) * 255) / 255
+    pixels[5:9, 5:9, :3] = 0
+    photo.setPixelData(krita._encode(pixels, photo.space), 0, 0, W, H)
+    assert adapter.inputs_fingerprint("water_stains", doc, node=photo,
+                                      water_amount=60.0) != second
+
+
 def weathering_doc():
     """The gear sample's 40 x 28 crop, a selection and a vector layer 'weathering'."""
     doc, photo = make_doc(strokes=False)

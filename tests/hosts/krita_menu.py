@@ -30,6 +30,14 @@ def _submenu(actions, name):
     return next(a for a in actions if a.objectName() == name).menu()
 
 
+def _pane(docker):
+    """What the docker's preview pane shows: its text, and its picture's size (or None)."""
+    pixmap = docker.preview.pixmap()
+    return {"shown": docker.preview.isVisible(), "text": docker.preview.text(),
+            "size": None if pixmap is None or pixmap.isNull()
+            else [pixmap.width(), pixmap.height()]}
+
+
 class _Opened(QObject):
     """A URL handler that keeps the paths it is asked to open."""
 
@@ -83,10 +91,22 @@ def click(window, job):
     while docker._preview_timer.isActive() and time.time() < end:
         QApplication.processEvents()
         time.sleep(0.02)
-    pixmap = docker.preview.pixmap()
-    preview = {"shown": docker.preview.isVisible(), "text": docker.preview.text(),
-               "size": None if pixmap is None or pixmap.isNull()
-               else [pixmap.width(), pixmap.height()]}
+    preview = _pane(docker)
+    document = Krita.instance().activeDocument()
+    if job == "water_stains" and document is not None:
+        # A source line drawn on the canvas, no field changed: the docker, looking at the
+        # document every second, previews again.
+        from krita_cases import add_lines
+
+        lines = add_lines(document, "source", [[(4, 4), (60, 4)]])
+        end = time.time() + 30
+        while _pane(docker)["size"] is None and time.time() < end:
+            QApplication.processEvents()
+            time.sleep(0.05)
+        preview["after_a_source_line"] = _pane(docker)
+        lines.remove()  # the document as it was, for the next window's clicks
+        document.waitForDone()
+        QApplication.processEvents()
     handler = _Opened()  # what Help asks the desktop to open (instead of a browser)
     QDesktopServices.setUrlHandler("file", handler, "open")
     try:
@@ -154,5 +174,11 @@ def main(out):
 
 def start():
     out = os.environ["PATINA_KRITA_MENU"]
-    Krita.instance().notifier().windowCreated.connect(
-        lambda: QTimer.singleShot(1500, lambda: main(out)))
+    started = []
+
+    def once():  # the second window opened later creates a window too: no second run
+        if not started:
+            started.append(True)
+            QTimer.singleShot(1500, lambda: main(out))
+
+    Krita.instance().notifier().windowCreated.connect(once)

@@ -63,6 +63,8 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
             if files:  # the job's own message, naming the missing source line
                 assert pane["text"].startswith("Preview: Water Stains"), clicked
                 assert "source" in pane["text"], clicked
+                # then a source line drawn on the canvas: the pane shows the stains
+                assert pane["after_a_source_line"]["size"] == [64, 48], clicked
             else:
                 assert pane["text"] == "Preview: open an image.", clicked
     # A switch greys the field it leaves unused: the water colour while it is estimated,

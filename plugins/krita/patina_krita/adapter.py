@@ -32,9 +32,9 @@ from array import array
 
 from krita import Krita, Selection
 
-__all__ = ["BY_NAME", "KritaHost", "apply", "choice_items", "chosen_item", "hosts", "mode",
-           "named_key", "prepare", "preview", "read_rgba", "run", "svg_strokes", "target_node",
-           "to_document_space"]
+__all__ = ["BY_NAME", "KritaHost", "apply", "choice_items", "chosen_item", "hosts",
+           "inputs_fingerprint", "mode", "named_key", "prepare", "preview", "read_rgba", "run",
+           "svg_strokes", "target_node", "to_document_space"]
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 #: The colour space the core works in: sRGB-encoded float.
@@ -504,6 +504,31 @@ def preview(method: str, document=None, /, *, node=None, side: int = 256, **para
     _, _, _, request = _request(method, document, node, params)
     request.preview = side
     return _run(request, None).layers[0][1]
+
+
+def inputs_fingerprint(method: str, document=None, /, *, node=None, **params) -> str:
+    """A digest of what the job reads from the document besides its parameters: the layers'
+    pixels and places, the paths (or the message of what is missing). The docker previews
+    again when it changes: when the user paints on the brush layer, moves an object layer
+    or edits a source line on the canvas.
+
+    Takes ``run``'s arguments.
+    """
+    import hashlib
+
+    digest = hashlib.blake2b(digest_size=16)
+    try:
+        request = _request(method, document, node, params)[3]
+    except hosts.JobError as err:
+        digest.update(str(err).encode())
+        return digest.hexdigest()
+    for key in sorted(request.rasters):
+        raster = request.rasters[key]
+        digest.update(f"{key}:{raster.shape}".encode())
+        digest.update(raster.data)
+    digest.update(repr((sorted(request.paths.items()), sorted(request.values.items(),
+                                                               key=lambda kv: kv[0]))).encode())
+    return digest.hexdigest()
 
 
 def _request(method, document, node, params):

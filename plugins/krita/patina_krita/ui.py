@@ -38,6 +38,7 @@ from .adapter import (
     choice_items,
     chosen_item,
     hosts,
+    inputs_fingerprint,
     mode,
     named_key,
     prepare,
@@ -50,6 +51,8 @@ DOCKER_ID = "patina_docker"
 #: field it runs.
 PREVIEW_SIDE = 180  # a docker shares its height with the fields and the Layers docker
 PREVIEW_DELAY_MS = 60
+#: How often the docker looks at the document for changes of the job's inputs.
+WATCH_MS = 1000
 MENU_ID = "patina"
 #: What the docker says of where the work runs, by :func:`mode`.
 _WHERE = {"in-process": "Patina runs inside Krita.",
@@ -227,6 +230,12 @@ class PatinaDocker(DockWidget):
         self._preview_timer.setSingleShot(True)
         self._preview_timer.setInterval(PREVIEW_DELAY_MS)
         self._preview_timer.timeout.connect(self.update_preview)
+        # What the job reads on the canvas (a brush layer painted on, an object layer moved, a
+        # source line edited) changes without a field: looked at every WATCH_MS.
+        self._watched = None
+        self._watch = QTimer(self)
+        self._watch.setInterval(WATCH_MS)
+        self._watch.timeout.connect(self.watch_inputs)
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
@@ -294,7 +303,22 @@ class PatinaDocker(DockWidget):
         self.preview_box.setVisible(bool(job.preview))
         self._clear_preview()
         self.preview.setVisible(bool(job.preview))
+        self._watched = None
+        if job.preview:
+            self._watch.start()
+        else:
+            self._watch.stop()
         self.schedule_preview()
+
+    def watch_inputs(self) -> None:
+        """Preview again when what the job reads from the document has changed."""
+        document = Krita.instance().activeDocument()
+        if document is None or not self.isVisible() or not self.preview_box.isChecked():
+            return
+        seen = inputs_fingerprint(self.job().name, document, **self.values(), **self.chosen())
+        if seen != self._watched:  # since the last preview
+            self._watched = seen
+            self.schedule_preview()
 
     def schedule_preview(self, *_) -> None:
         """Preview again once the fields have not changed for a moment (a drag sends many
@@ -316,6 +340,7 @@ class PatinaDocker(DockWidget):
         if document is None:
             self.preview.setText("Preview: open an image.")
             return
+        self._watched = inputs_fingerprint(job.name, document, **self.values(), **self.chosen())
         try:
             raster = preview(job.name, document, side=PREVIEW_SIDE, **self.values(),
                              **self.chosen())
