@@ -291,7 +291,11 @@ def test_preview_is_the_cores_and_leaves_the_document(mode, request):
     doc, photo = stains_doc()
     doc.history.clear()
     before = [n.name() for n in doc.rootNode().childNodes()]
-    shown = adapter.preview("water_stains", doc, node=photo, side=20, water_amount=60.0)
+    shown, digest = adapter.preview("water_stains", doc, node=photo, side=20,
+                                    water_amount=60.0)
+    # what it read, as the docker's watch sees it (no second reading to compare with)
+    assert digest == adapter.inputs_fingerprint("water_stains", doc, node=photo,
+                                                water_amount=60.0)
     line = (np.array([[4.0, 3.0], [34.0, 3.0]]) + 0.5) * 0.5 - 0.5  # 144 ppi; halved
     small = cv2.resize(stored(photo)[:, :, :3].astype(np.float32), (20, 14),
                        interpolation=cv2.INTER_AREA)

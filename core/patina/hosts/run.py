@@ -53,10 +53,6 @@ MAX_SESSIONS = 4
 _SESSIONS: OrderedDict[tuple[str, str], dict] = OrderedDict()
 
 
-#: The core's method packages, which the jobs' runners import when they first run.
-_METHODS = ("patina.propagation", "patina.reflection", "patina.stains", "patina.weathering")
-
-
 def warm() -> None:
     """Load what a first job would otherwise wait for: the methods' packages (torch with
     edit propagation, 2-3 s on two cores) and the learned encoder's weights when installed.
@@ -67,8 +63,10 @@ def warm() -> None:
     """
     import importlib
 
-    for name in _METHODS:
-        importlib.import_module(name)
+    from ..specs import SPECS
+
+    for method in SPECS:  # each method's spec module is named after its package
+        importlib.import_module(f"patina.{method}")
     from ..propagation import mobile_sam
 
     if mobile_sam.available():

@@ -72,7 +72,7 @@ class Parameter:
     choices : tuple of (value, label)
         The values of a ``choice`` parameter, with what a dialog shows.
     metavar : str
-        The CLI's placeholder for the value.
+        The name ``--help`` shows for the option's value (argparse's ``metavar``).
     cli : str or None
         The CLI's option where it is not :attr:`option`'s ``--name`` (``--no-name``
         for a flag that is on); "" where the CLI has none (the docs' table leaves

@@ -24,6 +24,7 @@ layers are written back the same way, so they take the image's precision.
 """
 
 import array
+import dataclasses
 import os
 import struct
 import sys
@@ -421,10 +422,14 @@ def _add_path_combos(dialog, config, image, job):
         grid.show_all()
 
 
+def _chosen(job, config):
+    """The layers and paths chosen in the dialog (or by a script), by choice name."""
+    return {c.name: config.get_property(hosts.property_name(c)) for c in hosts.choices(job)}
+
+
 def _request(job, host, config):
     """The job's request from the dialog's (or the script's) arguments."""
-    chosen = {c.name: config.get_property(hosts.property_name(c)) for c in hosts.choices(job)}
-    return hosts.collect(job, host, _params(job, config), chosen=chosen,
+    return hosts.collect(job, host, _params(job, config), chosen=_chosen(job, config),
                          document=f"gimp-image-{host.gimp_image.get_id()}-"
                          f"{host.gimp_layer.get_id()}")
 
@@ -447,12 +452,20 @@ def _add_preview(dialog, config, host, job):
         content.pack_start(widget, False, False, 0)
         widget.show()
     pending = []
+    # The dialog is modal: the image cannot change while it is open, so its layers and paths
+    # are read again only when another one is chosen; a new value reuses them.
+    collected = {}
 
     def update():
         pending.clear()
         try:
-            request = _request(job, host, config)
-            request.preview = PREVIEW_SIDE
+            key = tuple((name, None if item is None else item.get_id())
+                        for name, item in _chosen(job, config).items())
+            if collected.get("key") != key:
+                collected.clear()
+                collected.update(key=key, request=_request(job, host, config))
+            request = dataclasses.replace(collected["request"], params=_params(job, config),
+                                          preview=PREVIEW_SIDE)
             bridge = _session_bridge()
             try:
                 raster = bridge.run(request).layers[0][1]

@@ -494,7 +494,8 @@ def preview(method: str, document=None, /, *, node=None, side: int = 256, **para
     """The job's result over the layer, at most ``side`` pixels wide and high, as the docker's
     preview pane shows it (``patina.hosts.Request.preview``); the document is not touched.
 
-    Takes ``run``'s arguments; returns an 8-bit RGB ``patina.hosts.Raster``.
+    Takes ``run``'s arguments; returns an 8-bit RGB ``patina.hosts.Raster`` and the
+    :func:`inputs_fingerprint` of what it read (read once, for both).
 
     Raises
     ------
@@ -502,8 +503,9 @@ def preview(method: str, document=None, /, *, node=None, side: int = 256, **para
         Bad inputs or parameters, or a job without a preview (its message).
     """
     _, _, _, request = _request(method, document, node, params)
+    digest = _digest(request)
     request.preview = side
-    return _run(request, None).layers[0][1]
+    return _run(request, None).layers[0][1], digest
 
 
 def inputs_fingerprint(method: str, document=None, /, *, node=None, **params) -> str:
@@ -516,12 +518,18 @@ def inputs_fingerprint(method: str, document=None, /, *, node=None, **params) ->
     """
     import hashlib
 
-    digest = hashlib.blake2b(digest_size=16)
     try:
         request = _request(method, document, node, params)[3]
     except hosts.JobError as err:
-        digest.update(str(err).encode())
-        return digest.hexdigest()
+        return hashlib.blake2b(str(err).encode(), digest_size=16).hexdigest()
+    return _digest(request)
+
+
+def _digest(request) -> str:
+    """The digest of a request's rasters, paths and values (:func:`inputs_fingerprint`)."""
+    import hashlib
+
+    digest = hashlib.blake2b(digest_size=16)
     for key in sorted(request.rasters):
         raster = request.rasters[key]
         digest.update(f"{key}:{raster.shape}".encode())

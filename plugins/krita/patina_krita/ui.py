@@ -340,11 +340,12 @@ class PatinaDocker(DockWidget):
         if document is None:
             self.preview.setText("Preview: open an image.")
             return
-        self._watched = inputs_fingerprint(job.name, document, **self.values(), **self.chosen())
         try:
-            raster = preview(job.name, document, side=PREVIEW_SIDE, **self.values(),
-                             **self.chosen())
+            raster, self._watched = preview(job.name, document, side=PREVIEW_SIDE,
+                                            **self.values(), **self.chosen())
         except hosts.JobError as err:
+            self._watched = inputs_fingerprint(job.name, document, **self.values(),
+                                               **self.chosen())
             self.preview.setText(f"Preview: {err}")
             return
         image = QImage(raster.data, raster.width, raster.height, 3 * raster.width,
