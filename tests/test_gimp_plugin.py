@@ -133,10 +133,11 @@ def report(gimp):
 def test_one_procedure_per_job_with_its_parameters(gimp):
     procedures = gimp.get_pdb().procedures
     assert sorted(procedures) == sorted(procedure_name(job) for job in JOBS.values())
-    for job in JOBS.values():
+    for place, job in enumerate(JOBS.values()):
         procedure = procedures[procedure_name(job)]
         assert procedure.menu_label == job.label + "..."
-        assert procedure.menu_paths == ["<Image>/Filters/Patina"]
+        # Filters > Patina, in a section named for the job's place: the menu's order
+        assert procedure.menu_paths == [f"<Image>/Filters/Patina/[{place:02d}]"]
         assert procedure.image_types == "RGB*"
         config = procedure.create_config()
         for param in job.params:
@@ -270,50 +271,61 @@ def test_the_dialog_starts_the_session_process(gimp, tmp_path, monkeypatch):
 
 def test_the_dialog_previews_the_job_and_cancel_leaves_the_image(gimp):
     """Water Stains' dialog (issue 22 point 3): a pane shows the stains over the photo,
-    reduced (the core's preview of the same request), follows a changed argument, and
-    Cancel leaves the image as it was (the preview never touches it)."""
+    reduced (the core's preview of the same request), follows a changed argument and a
+    source line drawn on the canvas while the dialog is open (GIMP's canvas stays live: the
+    pane looks at the image every WATCH_MS), and Cancel leaves the image as it was (the
+    preview never touches it)."""
     import gimp_cases as cases
     from gi.repository import GimpUi, GLib, Gtk
 
     from patina.hosts import collect, run_job
 
-    image, layer, _, _ = cases.stains_image("U8_NON_LINEAR")
-    before = cases.state(image)
+    image, layer, _, (source, _) = cases.stains_image("U8_NON_LINEAR")
+    layers = cases.state(image)["layers"]
     procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
     config = procedure.create_config()
     config.set_property("run-mode", gimp.RunMode.INTERACTIVE)
     config.set_property("image", image)
     config.set_core_object_array("drawables", [layer])
     config.set_property("color", cases.color(cases.STAIN))
+    plugin = type(procedure.plugin).run.__globals__  # the plug-in script's own names
+    host = plugin["GimpHost"](image, layer)
     shown = []
+
+    def core_preview(params):
+        request = collect(JOBS["water_stains"], host, {"color": cases.STAIN, **params})
+        request.preview = plugin["PREVIEW_SIDE"]
+        return run_job(request).layers[0][1]
 
     def user(dialog):
         pane = next(w for w in dialog.get_content_area().children if isinstance(w, Gtk.Image))
-        for amount in (None, 120.0):  # as opened, then after a change
-            if amount is not None:
-                config.set_property("water-amount", amount)
-            assert GLib.run_pending() == 1  # one preview for the last change
-            shown.append((amount, pane.pixbuf))
+        GLib.run_pending()  # as opened: the preview (and the first look at the image)
+        shown.append(("opened", pane.pixbuf, core_preview({})))
+        config.set_property("water-amount", 120.0)
+        GLib.run_pending()
+        shown.append(("a new value", pane.pixbuf, core_preview({"water_amount": 120.0})))
+        GLib.run_pending()  # nothing changed: the pane stays
+        assert pane.pixbuf is shown[-1][1]
+        # a second source line drawn on the canvas, no argument changed
+        cases.add_path(image, "source 2", [(x, y + 12) for x, y in source])
+        GLib.run_pending()  # the look at the image sees it
+        GLib.run_pending()  # and the preview runs
+        shown.append(("a source line drawn", pane.pixbuf,
+                      core_preview({"water_amount": 120.0})))
 
     GimpUi.USER, GimpUi.ANSWER = user, False
     try:
         procedure.run(config)
     finally:
         GimpUi.USER, GimpUi.ANSWER = None, True
-    plugin = type(procedure.plugin).run.__globals__  # the plug-in script's own names
-    host = plugin["GimpHost"](image, layer)
-    for amount, pixbuf in shown:
-        params = {"color": cases.STAIN} if amount is None else {"color": cases.STAIN,
-                                                                 "water_amount": amount}
-        request = collect(JOBS["water_stains"], host, params)
-        request.preview = plugin["PREVIEW_SIDE"]
-        want = run_job(request).layers[0][1]
-        assert (pixbuf.width, pixbuf.height) == (want.width, want.height)
+    assert GLib.run_pending() == 0  # the dialog has ended: nothing more runs
+    for what, pixbuf, want in shown:
+        assert (pixbuf.width, pixbuf.height) == (want.width, want.height), what
         # an image smaller than the pane previews at its own size
         assert (want.width, want.height) == (layer.get_width(), layer.get_height())
-        assert pixbuf.data == want.data, amount
-    assert shown[0][1].data != shown[1][1].data  # the change shows
-    assert cases.state(image) == before
+        assert pixbuf.data == want.data, what
+    assert len({pixbuf.data for _, pixbuf, _ in shown}) == 3  # each change shows
+    assert cases.state(image)["layers"] == layers  # no layer added, none changed
 
 
 def test_a_switch_greys_the_parameters_it_leaves_unused(gimp):

@@ -11,6 +11,8 @@
   strokes) and ``source``/``terminal`` paths and run a procedure (``patina-water-stains``)
   interactively, so its dialog shows for the screenshot; it first reports which widget
   GIMP's procedure dialog makes for each of the procedure's layer arguments.
+- :func:`menu_case`: the same image, displayed, for the driver to open Patina's filters
+  from the Filters menu.
 """
 
 import json
@@ -52,7 +54,8 @@ def undo_case(out_path, ready_path):
         json.dump(report, f)
 
 
-def dialog_case(ready_path, procedure_name="patina-water-stains", widgets_path=None):
+def _scene():
+    """The cement blocks with ``source``/``terminal`` paths and two layers of strokes."""
     image, layer = cases.make_image("cement_blocks", (640, 480), (640, 480), (0, 0))
     for name, points in (("source", [(120, 90), (520, 90)]),
                          ("terminal", [(60, 400), (600, 400)])):
@@ -60,6 +63,19 @@ def dialog_case(ready_path, procedure_name="patina-water-stains", widgets_path=N
     cases.add_scribbles(image, [(80, 60, 200, 12, cases.RED), (300, 300, 160, 16, cases.BLUE)])
     cases.add_scribbles(image, [(100, 200, 300, 12, cases.GREEN)]).set_name("more strokes")
     image.set_selected_layers([layer])
+    return image, layer
+
+
+def menu_case(ready_path):
+    image, _ = _scene()
+    Gimp.Display.new(image)
+    Gimp.displays_flush()
+    with open(ready_path, "w") as f:
+        f.write("ready")
+
+
+def dialog_case(ready_path, procedure_name="patina-water-stains", widgets_path=None):
+    image, layer = _scene()
     procedure = Gimp.get_pdb().lookup_procedure(procedure_name)
     if widgets_path is not None:
         with open(widgets_path, "w") as f:

@@ -586,7 +586,8 @@ class Runner:
 
 
 def menu_and_docker():
-    """The Patina actions Krita knows, those in Tools > Patina, and the docker's jobs."""
+    """The Patina actions Krita knows, those in Tools > Patina (in the menu's order), and the
+    docker's jobs."""
     app = Krita.instance()
     window = app.activeWindow()
     known = sorted(a.objectName() for a in app.actions() if a.objectName().startswith("patina_"))
@@ -600,7 +601,7 @@ def menu_and_docker():
     for name in jobs:
         docker.choose(name)
         fields[name] = sorted(docker.values())
-    return {"actions": known, "menu": sorted(a.objectName() for a in patina.menu().actions()),
+    return {"actions": known, "menu": [a.objectName() for a in patina.menu().actions()],
             "docker_jobs": jobs, "docker_fields": fields}
 
 

@@ -82,6 +82,8 @@ def click(window, job):
                 and w.height() < w.minimumSizeHint().height()]
     fields = [w for w in docker.fields.findChildren(QWidget)
               if docker.form.labelForField(w) is not None]
+    viewport = docker.scroll.viewport().height()
+    in_view = sum(w.geometry().bottom() < viewport for w in fields)
 
     def disabled():
         return [docker.form.labelForField(w).text() for w in fields if not w.isEnabled()]
@@ -140,7 +142,8 @@ def click(window, job):
             "visible": docker.isVisible(), "status": docker.status.text(),
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,
-            "squashed": squashed}
+            "squashed": squashed, "fields": len(fields), "fields_in_view": in_view,
+            "viewport": viewport, "docker_height": docker.height()}
 
 
 def main(out):

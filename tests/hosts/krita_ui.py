@@ -3,7 +3,8 @@
 ``krita_screenshot.py`` installs this as the startup extension; once the first
 window exists it opens the cement-block sample with a ``source`` vector layer,
 shows the docker with Water Stains chosen, runs it once (so the new layer shows
-in the Layers docker), grabs the screen with Qt and quits.
+in the Layers docker), grabs the screen with Qt; with ``PATINA_KRITA_MENU_SHOT`` it then
+opens Tools > Patina and grabs the screen again; and quits.
 """
 
 import os
@@ -50,9 +51,28 @@ def show():
 
     def grab():
         QApplication.primaryScreen().grabWindow(0).save(out, "PNG")
-        os._exit(0)
+        menu_shot = os.environ.get("PATINA_KRITA_MENU_SHOT")
+        if not menu_shot:
+            os._exit(0)
+        open_menu(window)
+
+        def grab_menu():
+            QApplication.primaryScreen().grabWindow(0).save(menu_shot, "PNG")
+            os._exit(0)
+
+        QTimer.singleShot(1500, grab_menu)
 
     QTimer.singleShot(8000, grab)  # the preview's first run loads the methods
+
+
+def open_menu(window):
+    """Tools > Patina open in ``window``, as a click on Tools and a pause on Patina leave it."""
+    bar = window.qwindow().menuBar()
+    tools = next(a for a in bar.actions() if a.objectName() == "tools")
+    bar.setActiveAction(tools)  # the menu bar's action highlighted and its menu shown
+    menu = tools.menu()
+    patina = next(a for a in menu.actions() if a.objectName() == "patina")
+    menu.setActiveAction(patina)  # highlighted, its submenu shown at once
 
 
 def start():

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from root import Root, build
+from root import VENV_PYTHON, Root, build
 from ui import GIMP_LOG, gimp_ui, poll
 
 GO = "/tmp/patina-ui-go"  # tells cancel_case to start the run
@@ -210,26 +210,71 @@ def test_help_opens_patinas_page_of_the_filter(root):
 def test_the_dialog_previews_and_follows_a_changed_argument(root):
     """Water Stains' dialog (issue 22 point 3): its preview pane fills once the session
     process runs (the dialog grows, and stays on the 1280 x 800 screen); the keyboard
-    changes an argument and the pane follows; Escape leaves the image."""
+    changes an argument and the pane follows; a stroke painted on the photograph on GIMP's
+    canvas, the dialog open, shows in the pane too; Escape leaves the image."""
     ready = "/tmp/patina-ui-ready"
     code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', 'patina-water-stains')"
     with gimp_ui(root, code, ready) as display:
         dialog = display.window("Patina: Water Stains", timeout=90)
         height = display.geometry(dialog)[3]
         assert poll(lambda: display.geometry(dialog)[3] > height, 90), "no preview shown"
-        display.run("xdotool", "windowmove", dialog, "0", "0")
+        width = display.geometry(dialog)[2]
+        display.run("xdotool", "windowmove", dialog, str(1280 - width), "0")  # the canvas free
         x, y, w, h = display.geometry(dialog)
         assert y + h <= 800, (x, y, w, h)
+
+        def pane_changed(before, share):
+            """Whether ``share`` of the dialog's pixels change (within 30 s)."""
+            return poll(lambda: np.mean(np.abs(
+                display.settled()[y:y + h, x:x + w].astype(int) - before).max(axis=2) > 24)
+                > share, 30)
+
         before = display.settled()[y:y + h, x:x + w]
         # Tab goes from the dialog's start through the source, terminal and mesh path combos
         # to Water amount (its text selected), where a new value is typed.
         display.key(dialog, "Tab", "Tab", "Tab", "Tab")
         display.run("xdotool", "type", "4000")
         display.key(dialog, "Tab")
-        changed = poll(lambda: np.mean(np.abs(
-            display.settled()[y:y + h, x:x + w].astype(int) - before).max(axis=2) > 24)
-            > 0.01, 30)
+        changed = pane_changed(before, 0.01)
+        # A black stroke across the photograph with GIMP's paintbrush (the active tool) on
+        # the canvas left of the dialog; no argument changes.
+        before = display.settled()[y:y + h, x:x + w]
+        row = 320
+        display.run("xdotool", "mousemove", "--sync", "250", str(row), "mousedown", "1")
+        for at in range(250, min(x - 20, 640), 15):
+            display.run("xdotool", "mousemove", "--sync", str(at), str(row))
+        display.run("xdotool", "mouseup", "1")
+        # the stroke, 51 px wide on the 640 px photograph, is a fifth as wide in the pane:
+        # some 0.8 % of the dialog
+        painted = pane_changed(before, 0.003)
+        shots = os.environ.get("PATINA_GIMP_DIALOG_SHOTS")
+        if shots:
+            display.run("scrot", "-o", f"{shots}/painted.png")
         display.key(dialog, "Escape")
     log = root.host_path(GIMP_LOG).read_text(errors="replace")
     assert "Traceback" not in log, log[-4000:]
     assert changed, "the preview did not follow the change"
+    assert painted, "the preview did not follow the stroke painted on the canvas"
+
+
+def test_the_menu_lists_the_filters_by_task(root):
+    """Filters > Patina, driven from the keyboard (Alt+R opens Filters, Up wraps to its last
+    entry, Patina, Right opens it): its n-th entry opens the dialog of the n-th job of
+    ``hosts.JOBS``, the order Krita's Tools > Patina has (issue 22 point 5: one menu order,
+    by task, in both hosts; GIMP by itself sorts a menu's entries by name)."""
+    ready = "/tmp/patina-ui-ready"
+    labels = json.loads(root.run(VENV_PYTHON, "-c", "import json, patina.hosts as h; "
+                                 "print(json.dumps([j.label for j in h.JOBS.values()]))"
+                                 ).stdout)
+    opened = []
+    with gimp_ui(root, f"import gimp_ui; gimp_ui.menu_case('{ready}')", ready) as display:
+        image_window = display.window()
+        for place in range(len(labels)):
+            display.key(image_window, "alt+r")
+            display.run("xdotool", "key", "Up", "Right", *["Down"] * place, "Return")
+            dialog = display.window("^Patina: ", timeout=90)
+            opened.append(display.run("xdotool", "getwindowname", dialog).strip())
+            display.key(dialog, "Escape")
+            poll(lambda: not display.run("xdotool", "search", "--onlyvisible", "--name",
+                                         "^Patina: ", check=False).split(), 30)
+    assert opened == [f"Patina: {label}" for label in labels]

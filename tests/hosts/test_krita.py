@@ -61,11 +61,13 @@ def test_installed_and_enabled(krita_root):
 
 
 def test_actions_menu_and_docker_come_from_the_jobs(report):
-    """One action patina_<job> per job (the probe job too), all in Tools > Patina, and the
-    docker offers every job with one field per parameter."""
-    names = sorted(f"patina_{name}" for name in report["docker_jobs"])
+    """One action patina_<job> per job (the probe job too), all in Tools > Patina in the order
+    of ``hosts.JOBS`` (by task, as GIMP's Filters > Patina: test_gimp_ui), and the docker
+    offers every job with one field per parameter."""
+    in_order = [f"patina_{name}" for name in report["docker_jobs"]]
     assert set(report["docker_jobs"]) >= JOBS | {"probe"}
-    assert report["actions"] == names and report["menu"] == names
+    assert report["docker_jobs"][:len(hosts.JOBS)] == list(hosts.JOBS)
+    assert report["actions"] == sorted(in_order) and report["menu"] == in_order
     assert report["docker_fields"]["water_stains"] == sorted(
         ["water_amount", "particle_size", "absorptivity", "roughness", "deposition_amount",
          "resolvability", "color", "seed"])

@@ -50,6 +50,12 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
         assert clicked["window"][1] <= clicked["screen"][1], clicked
         assert clicked["run_bottom"] < clicked["screen"][1], clicked
         assert clicked["squashed"] == [], clicked
+        # and fields are in view above the preview, the rest a scroll away, also in Krita's
+        # default layout (more dockers beside it, a window smaller than the screen); the
+        # jobs with no preview show all of theirs there
+        assert clicked["fields_in_view"] >= 1, clicked
+        if not JOBS[clicked["job"]].preview:
+            assert clicked["fields_in_view"] >= min(2, clicked["fields"]), clicked
         # Help opens Patina's own page of the job (issue 22 point 5).
         assert [p.rsplit("/", 3)[-3:] for p in clicked["help"]] == [
             ["help", "en", f"{clicked['job']}.html"]], clicked

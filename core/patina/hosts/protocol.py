@@ -13,6 +13,7 @@ Standard-library only, like the rest of the host-neutral protocol.
 from __future__ import annotations
 
 import ast
+import hashlib
 import json
 import math
 import struct
@@ -150,6 +151,19 @@ class Request:
     layer_dtype: str = "<f4"
     layer_alpha: bool = False
     preview: int = 0
+
+    def inputs_digest(self) -> str:
+        """A digest of what the host read for the job besides its parameters: the rasters,
+        paths and values. A host's preview looks at it to see the document change under it
+        (a brush layer painted on, an object moved, a source line edited)."""
+        digest = hashlib.blake2b(digest_size=16)
+        for key in sorted(self.rasters):
+            raster = self.rasters[key]
+            digest.update(f"{key}:{raster.shape}:{raster.dtype}".encode())
+            digest.update(raster.data)
+        digest.update(repr((sorted(self.paths.items()),
+                            sorted(self.values.items(), key=lambda kv: kv[0]))).encode())
+        return digest.hexdigest()
 
 
 @dataclass

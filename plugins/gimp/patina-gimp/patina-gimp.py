@@ -28,6 +28,7 @@ import dataclasses
 import os
 import struct
 import sys
+import time
 import traceback
 
 import gi
@@ -44,6 +45,7 @@ MENU = "<Image>/Filters/Patina"
 # argument it runs (a drag sends a change per step).
 PREVIEW_SIDE = 256  # the dialog stays within a 1280 x 800 screen
 PREVIEW_DELAY_MS = 60
+WATCH_MS = 1000  # how often the preview looks at the layers and paths the job reads
 HELP_DOMAIN = "patina"  # the plug-in's help domain (GIMP's own manual is "gimp-help")
 # babl colour models by channel count: colours are sRGB-encoded (primed); one channel is a
 # mask (the selection), which is coverage, not light: linear "Y".
@@ -140,6 +142,16 @@ def _init_gegl():
 
 def _job_of(procedure_name):
     return next(j for j in hosts.JOBS.values() if hosts.procedure_name(j) == procedure_name)
+
+
+def _menu_path(job):
+    """The job's place in Filters > Patina: GIMP sorts a menu's plug-in entries by their
+    menu path and label, so each job's path ends in a section named for its place in
+    ``hosts.JOBS`` (GIMP does not show a section's name; the menu has no such sections,
+    so the entry goes into Patina's menu itself), which keeps the task order Krita's
+    Tools > Patina has."""
+    place = list(hosts.JOBS).index(job.name)
+    return f"{MENU}/[{place:02d}]"
 
 
 def _rect(x, y, w, h):
@@ -452,19 +464,34 @@ def _add_preview(dialog, config, host, job):
         content.pack_start(widget, False, False, 0)
         widget.show()
     pending = []
-    # The dialog is modal: the image cannot change while it is open, so its layers and paths
-    # are read again only when another one is chosen; a new value reuses them.
-    collected = {}
+    # GIMP's canvas stays live while the dialog is open (the user may paint on the brush
+    # layer, move an object layer, edit a path): the layers and paths the job reads are
+    # read again every WATCH_MS (longer where reading them takes long), and the pane follows
+    # when they differ. A new value alone reuses what was read last.
+    seen = {}
+
+    def chosen_ids():
+        return tuple((name, None if item is None else item.get_id())
+                     for name, item in _chosen(job, config).items())
+
+    def read():
+        """Read the job's layers and paths: the request (or what is missing) and its digest."""
+        key = chosen_ids()
+        try:
+            request = _request(job, host, config)
+            digest = request.inputs_digest()
+        except hosts.JobError as err:
+            request, digest = err, f"missing: {err}"
+        return {"key": key, "request": request, "digest": digest}
 
     def update():
         pending.clear()
+        if seen.get("key") != chosen_ids():  # another layer or path chosen in the dialog
+            seen.update(read())
         try:
-            key = tuple((name, None if item is None else item.get_id())
-                        for name, item in _chosen(job, config).items())
-            if collected.get("key") != key:
-                collected.clear()
-                collected.update(key=key, request=_request(job, host, config))
-            request = dataclasses.replace(collected["request"], params=_params(job, config),
+            if isinstance(seen["request"], hosts.JobError):
+                raise seen["request"]
+            request = dataclasses.replace(seen["request"], params=_params(job, config),
                                           preview=PREVIEW_SIDE)
             bridge = _session_bridge()
             try:
@@ -486,15 +513,30 @@ def _add_preview(dialog, config, host, job):
             GLib.source_remove(source)
         pending[:] = [GLib.timeout_add(PREVIEW_DELAY_MS, update)]
 
+    watching = []
+
+    def watch():
+        begun = time.monotonic()
+        now = read()
+        if now["digest"] != seen.get("digest"):
+            seen.update(now)
+            changed()
+        # reading a large image takes a while: look less often than 10 times its cost
+        wait = max(WATCH_MS, round(10_000 * (time.monotonic() - begun)))
+        watching[:] = [GLib.timeout_add(wait, watch)]
+        return False
+
     handler = config.connect("notify", changed)
     changed()
+    watching[:] = [GLib.timeout_add(WATCH_MS, watch)]
 
     def stop():
         """The dialog has ended: no preview may run after it."""
         config.disconnect(handler)
-        for source in pending:
+        for source in pending + watching:
             GLib.source_remove(source)
         pending.clear()
+        watching.clear()
 
     return stop
 
@@ -521,7 +563,7 @@ class Patina(Gimp.PlugIn):
         procedure.set_image_types("RGB*")
         procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
         procedure.set_menu_label(job.label + "...")  # it opens a dialog (GIMP's convention)
-        procedure.add_menu_path(MENU)
+        procedure.add_menu_path(_menu_path(job))
         needs = "; ".join(f"{i.role}: {i.help}" for i in job.inputs)
         procedure.set_documentation(job.label, f"{job.help} Inputs: {needs}.", name)
         procedure.set_attribution("Patina contributors", "GPL-3.0-or-later", "2026")

@@ -503,7 +503,7 @@ def preview(method: str, document=None, /, *, node=None, side: int = 256, **para
         Bad inputs or parameters, or a job without a preview (its message).
     """
     _, _, _, request = _request(method, document, node, params)
-    digest = _digest(request)
+    digest = request.inputs_digest()
     request.preview = side
     return _run(request, None).layers[0][1], digest
 
@@ -516,27 +516,11 @@ def inputs_fingerprint(method: str, document=None, /, *, node=None, **params) ->
 
     Takes ``run``'s arguments.
     """
-    import hashlib
-
     try:
         request = _request(method, document, node, params)[3]
     except hosts.JobError as err:
-        return hashlib.blake2b(str(err).encode(), digest_size=16).hexdigest()
-    return _digest(request)
-
-
-def _digest(request) -> str:
-    """The digest of a request's rasters, paths and values (:func:`inputs_fingerprint`)."""
-    import hashlib
-
-    digest = hashlib.blake2b(digest_size=16)
-    for key in sorted(request.rasters):
-        raster = request.rasters[key]
-        digest.update(f"{key}:{raster.shape}".encode())
-        digest.update(raster.data)
-    digest.update(repr((sorted(request.paths.items()), sorted(request.values.items(),
-                                                               key=lambda kv: kv[0]))).encode())
-    return digest.hexdigest()
+        return f"missing: {err}"
+    return request.inputs_digest()
 
 
 def _request(method, document, node, params):

@@ -54,6 +54,13 @@ PREVIEW_DELAY_MS = 60
 #: How often the docker looks at the document for changes of the job's inputs.
 WATCH_MS = 1000
 MENU_ID = "patina"
+#: Fields the docker asks to show above the preview where the dock area has room (the
+#: Layers docker beside it still lists several layers at 1280 x 800), and the fewest it
+#: shows (Krita's default layout stacks more dockers beside it; the rest scroll).
+FIELD_ROWS = 4
+FIELD_ROWS_LEAST = 2
+#: Characters a combo box of the docker is sized for (its list shows whole names).
+COMBO_CHARACTERS = 6
 #: What the docker says of where the work runs, by :func:`mode`.
 _WHERE = {"in-process": "Patina runs inside Krita.",
           "bridge": "Patina runs in its own Python, next to Krita."}
@@ -105,6 +112,7 @@ class ChoiceBox(QComboBox):
         super().__init__(parent)
         self.choice = choice
         self.setToolTip(choice.help)
+        _compact(self)
         self.refill()
 
     @staticmethod
@@ -135,6 +143,13 @@ class ChoiceBox(QComboBox):
         return None if document is None else chosen_item(document, self.currentData())
 
 
+def _compact(box: QComboBox) -> None:
+    """Size ``box`` for a few characters, not for its longest item (a layer's long name):
+    the docker is narrow and its fields should not scroll sideways."""
+    box.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)
+    box.setMinimumContentsLength(COMBO_CHARACTERS)
+
+
 def make_field(param):
     """A widget for one parameter, by its kind; returns (widget, read value)."""
     if param.kind == "float":
@@ -158,6 +173,7 @@ def make_field(param):
         for value, label in param.choices:
             widget.addItem(label, value)
         widget.setCurrentIndex([v for v, _ in param.choices].index(param.default))
+        _compact(widget)
         read = widget.currentData
     elif param.kind == "color":
         widget = ColorButton(param.default)
@@ -180,6 +196,18 @@ def _changed_signal(widget):
     if isinstance(widget, QLineEdit):
         return widget.textChanged
     return widget.changed  # ColorButton
+
+
+class _FieldsArea(QScrollArea):
+    """The docker's scrolling fields: it asks Krita's dock area for ``rows_height`` (a few
+    rows of fields) where there is room, and scrolls in less where there is not."""
+
+    rows_height = 0
+
+    def sizeHint(self):
+        hint = super().sizeHint()
+        hint.setHeight(max(hint.height(), self.rows_height))
+        return hint
 
 
 class PatinaDocker(DockWidget):
@@ -210,10 +238,11 @@ class PatinaDocker(DockWidget):
         self.help.setWordWrap(True)
         inner.addWidget(self.help)
         inner.addStretch(1)
-        scroll = QScrollArea()
+        scroll = _FieldsArea()
         scroll.setWidgetResizable(True)
         scroll.setFrameShape(QScrollArea.NoFrame)
         scroll.setWidget(self.fields)
+        self.scroll = scroll  # it asks for FIELD_ROWS of the job's fields (_show_job)
         layout.addWidget(scroll, 1)
         # The preview pane: the job's result over the layer as the fields change, for the
         # jobs fast enough to follow a control (hosts.Job.preview); the document is not
@@ -300,6 +329,9 @@ class PatinaDocker(DockWidget):
                 switch.toggled.connect(lambda on, w=widget: w.setEnabled(not on))
         for widget in [*widgets.values(), *self._choices.values()]:
             _changed_signal(widget).connect(self.schedule_preview)
+        self.scroll.rows_height = self._rows_height(FIELD_ROWS)
+        self.scroll.setMinimumHeight(self._rows_height(FIELD_ROWS_LEAST))
+        self.scroll.updateGeometry()
         self.preview_box.setVisible(bool(job.preview))
         self._clear_preview()
         self.preview.setVisible(bool(job.preview))
@@ -309,6 +341,19 @@ class PatinaDocker(DockWidget):
         else:
             self._watch.stop()
         self.schedule_preview()
+
+    def _rows_height(self, rows: int) -> int:
+        """The height the fields' first ``rows`` rows take in the scroll area, with the
+        margins around them and room for a horizontal scroll bar."""
+        heights = []
+        for row in range(min(rows, self.form.rowCount())):
+            items = [self.form.itemAt(row, role)
+                     for role in (QFormLayout.LabelRole, QFormLayout.FieldRole)]
+            heights.append(max(i.sizeHint().height() for i in items if i is not None))
+        margins = self.fields.layout().contentsMargins()
+        gaps = max(self.form.verticalSpacing(), 0) * max(len(heights) - 1, 0)
+        return (sum(heights) + gaps + margins.top() + margins.bottom()
+                + self.scroll.horizontalScrollBar().sizeHint().height())
 
     def watch_inputs(self) -> None:
         """Preview again when what the job reads from the document has changed."""
