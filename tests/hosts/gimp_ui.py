@@ -13,6 +13,9 @@
   GIMP's procedure dialog makes for each of the procedure's layer arguments.
 - :func:`menu_case`: the same image, displayed, for the driver to open Patina's filters
   from the Filters menu.
+- :func:`repeat_case`: the same image, displayed; the driver runs Segment from the menu,
+  then (told by ``first_path``) Filters > Repeat Last; this code reports the layers the two
+  runs added.
 """
 
 import json
@@ -72,6 +75,31 @@ def menu_case(ready_path):
     Gimp.displays_flush()
     with open(ready_path, "w") as f:
         f.write("ready")
+
+
+def repeat_case(out_path, ready_path, first_path):
+    image, layer = _scene()
+    Gimp.Display.new(image)
+    Gimp.displays_flush()
+    ids = set(cases.layer_ids(image))
+    with open(ready_path, "w") as f:
+        f.write("ready")
+
+    def added():
+        return [la for la in image.get_layers() if la.get_id() not in ids]
+
+    _wait_for(lambda: len(added()) >= 1, 300)  # the driver's run
+    with open(first_path, "w") as f:  # tells the driver to Repeat
+        f.write("first")
+    _wait_for(lambda: len(added()) >= 2, 300)
+    time.sleep(2.0)  # room for a wrong third layer to show
+    layers = added()
+    report = {"added": [la.get_name() for la in layers],
+              "opacities": [la.get_opacity() for la in layers],
+              "selected": [la.get_name() for la in image.get_selected_layers()],
+              "same_pixels": len(layers) == 2 and cases.raw(layers[0]) == cases.raw(layers[1])}
+    with open(out_path, "w") as f:
+        json.dump(report, f)
 
 
 def dialog_case(ready_path, procedure_name="patina-water-stains", widgets_path=None):

@@ -14,6 +14,8 @@ import pytest
 from root import VENV_PYTHON, Root, build
 from ui import GIMP_LOG, gimp_ui, poll
 
+from patina import hosts
+
 GO = "/tmp/patina-ui-go"  # tells cancel_case to start the run
 
 
@@ -257,9 +259,38 @@ def test_the_dialog_previews_and_follows_a_changed_argument(root):
     assert painted, "the preview did not follow the stroke painted on the canvas"
 
 
+def _open_from_menu(display, place):
+    """Filters > Patina's entry ``place`` (0: the first) chosen from the keyboard: Alt+R
+    opens Filters, Up wraps to its last entry, Patina, Right opens it."""
+    display.key(display.window(), "alt+r")
+    display.run("xdotool", "key", "Up", "Right", *["Down"] * place, "Return")
+
+
+def test_repeat_runs_on_the_photograph_again(root):
+    """Segment from Filters > Patina (OK in its dialog), then Filters > Repeat Last (Ctrl+F,
+    issue 22 point 4): the second run segments the photograph again, not the regions layer
+    the first one added: two regions layers, the same labels, each at GIMP's overlay
+    opacity, the photograph still the selected layer."""
+    ready, first, out = "/tmp/patina-ui-ready", "/tmp/patina-ui-first", "/tmp/patina-ui-repeat"
+    for path in (first, out):
+        root.host_path(path).unlink(missing_ok=True)
+    code = f"import gimp_ui; gimp_ui.repeat_case('{out}', '{ready}', '{first}')"
+    with gimp_ui(root, code, ready) as display:
+        _open_from_menu(display, list(hosts.JOBS).index("segment"))
+        dialog = display.window("^Patina: Segment by Scribbles", timeout=90)
+        display.key(dialog, "alt+o")  # OK
+        assert poll(root.host_path(first).exists, 240), "the first run added no layer"
+        display.key(display.window(), "ctrl+f")
+        assert poll(root.host_path(out).exists, 300), "no report after Repeat"
+    report = json.loads(root.host_path(out).read_text())
+    assert report["added"] == ["Patina regions", "Patina regions #1"], report
+    assert report["same_pixels"], report
+    assert report["selected"] == ["photo"], report
+    assert all(opacity < 100 for opacity in report["opacities"]), report
+
+
 def test_the_menu_lists_the_filters_by_task(root):
-    """Filters > Patina, driven from the keyboard (Alt+R opens Filters, Up wraps to its last
-    entry, Patina, Right opens it): its n-th entry opens the dialog of the n-th job of
+    """Filters > Patina, driven from the keyboard (:func:`_open_from_menu`): its n-th entry opens the dialog of the n-th job of
     ``hosts.JOBS``, the order Krita's Tools > Patina has (issue 22 point 5: one menu order,
     by task, in both hosts; GIMP by itself sorts a menu's entries by name)."""
     ready = "/tmp/patina-ui-ready"
@@ -268,10 +299,8 @@ def test_the_menu_lists_the_filters_by_task(root):
                                  ).stdout)
     opened = []
     with gimp_ui(root, f"import gimp_ui; gimp_ui.menu_case('{ready}')", ready) as display:
-        image_window = display.window()
         for place in range(len(labels)):
-            display.key(image_window, "alt+r")
-            display.run("xdotool", "key", "Up", "Right", *["Down"] * place, "Return")
+            _open_from_menu(display, place)
             dialog = display.window("^Patina: ", timeout=90)
             opened.append(display.run("xdotool", "getwindowname", dialog).strip())
             display.key(dialog, "Escape")
