@@ -78,7 +78,7 @@ def menu_case(ready_path):
 
 
 def repeat_case(out_path, ready_path, first_path):
-    image, layer = _scene()
+    image, _ = _scene()
     Gimp.Display.new(image)
     Gimp.displays_flush()
     ids = set(cases.layer_ids(image))
