@@ -291,8 +291,9 @@ def test_repeat_runs_on_the_photograph_again(root):
 
 def test_the_menu_lists_the_filters_by_task(root):
     """Filters > Patina, driven from the keyboard (:func:`_open_from_menu`): its n-th entry
-    opens the dialog of the n-th job of ``hosts.JOBS``, the order Krita's Tools > Patina has (issue 22 point 5: one menu order,
-    by task, in both hosts; GIMP by itself sorts a menu's entries by name)."""
+    opens the dialog of the n-th job of ``hosts.JOBS``, the order Krita's Tools > Patina has
+    (issue 22 point 5: one menu order, by task, in both hosts; GIMP by itself sorts a menu's
+    entries by name)."""
     ready = "/tmp/patina-ui-ready"
     labels = json.loads(root.run(VENV_PYTHON, "-c", "import json, patina.hosts as h; "
                                  "print(json.dumps([j.label for j in h.JOBS.values()]))"
