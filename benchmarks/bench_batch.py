@@ -5,6 +5,10 @@ a local pool of 1 and of 2 warm workers (target: 2 workers at least 1.7x one on
 a 2-core machine), and on a ``distributed.LocalCluster`` of two worker processes
 of one thread (target: within 15 % of the 2-worker pool; the cluster is started
 before the clock, as a cluster is already running when a batch is sent to it).
+The machine's own ceiling is measured in each round beside them: a loop of arithmetic
+that shares nothing (no memory traffic, no I/O) in one process, then in two at once; on
+two free cores two processes finish two loops in the time of one (2.0x), and what this
+virtual machine gives instead bounds what two workers can give.
 The three run one after the other in each of ``--rounds`` rounds, and the ratios are taken
 round by round (their median is the figure): this virtual machine's cores change speed from
 one minute to the next, which a single run of each would read as a speed-up or a loss.
@@ -29,6 +33,7 @@ import resource
 import shlex
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -77,6 +82,36 @@ def _autogroups() -> str:
                                                                               "off")
 
 
+# The machine's own ceiling: a loop of arithmetic (no memory traffic, no I/O), timed inside
+# the process, run by one process alone and by two at once.
+_ARITHMETIC = """
+import time
+t = time.perf_counter()
+x = 0
+for i in range(3_000_000):
+    x = (x * 31 + i) % 1_000_003
+print(time.perf_counter() - t)
+"""
+
+
+def _arithmetic(processes: int) -> float:
+    """Seconds the arithmetic loop takes in each of ``processes`` run at once (their mean)."""
+    runs = [subprocess.Popen([sys.executable, "-c", _ARITHMETIC], stdout=subprocess.PIPE,
+                             text=True) for _ in range(processes)]
+    return statistics.mean(float(run.communicate()[0]) for run in runs)
+
+
+def _ceiling(repeats: int = 5) -> float:
+    """How much faster two processes finish two loops than one process finishes them: what
+    this machine's two cores give work that shares nothing (2.0 on two free cores). One
+    and two processes alternate ``repeats`` times (the cores' speed drifts); medians."""
+    alone, pair = [], []
+    for _ in range(repeats):
+        alone.append(_arithmetic(1))
+        pair.append(_arithmetic(2))
+    return 2 * statistics.median(alone) / statistics.median(pair)
+
+
 def _same_bytes(cwd: Path, a: str, b: str, jobs: int) -> bool:
     return all((cwd / a / f"{k:02d}.png").read_bytes() == (cwd / b / f"{k:02d}.png").read_bytes()
                for k in range(jobs))
@@ -119,10 +154,12 @@ def main(argv: list[str]) -> None:
         from distributed import LocalCluster
 
         times: dict[str, list[float]] = {"one": [], "two": [], "dask": []}
+        ceilings = []
         cpus: dict[str, float] = {"one": 0.0, "two": 0.0}
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
             for r in range(args.rounds):
+                ceilings.append(_ceiling())
                 for how, options in (("one", {"workers": 1}), ("two", {"workers": 2}),
                                      ("dask", {"scheduler": cluster.scheduler_address})):
                     (cwd / f"{how}{r}").mkdir()
@@ -159,7 +196,10 @@ def main(argv: list[str]) -> None:
                  "cores got (CPU / wall)"), rows, note=note)
     print(f"2 workers / 1 worker, round by round: "
           f"{', '.join(f'{x:.2f}x' for x in speedups)}; median {statistics.median(speedups):.2f}x"
-          f" (target >= 1.7x on 2 cores); LocalCluster / pool of 2: "
+          f" (target >= 1.7x on 2 cores); the machine's own ceiling, the same rounds (two "
+          f"processes of arithmetic sharing nothing, against one): "
+          f"{', '.join(f'{x:.2f}x' for x in ceilings)}; median "
+          f"{statistics.median(ceilings):.2f}x; LocalCluster / pool of 2: "
           f"{', '.join(f'{x:.2f}' for x in cluster)}; median {statistics.median(cluster):.2f} "
           "(target within 15 %: <= 1.15)")
     print_table("batch: per-job overhead on the pool of 1 (job 1, the kernels' first load, left "
