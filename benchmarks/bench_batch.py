@@ -9,7 +9,8 @@ The machine's own ceiling is measured in each round beside them: a loop of arith
 that shares nothing (no memory traffic, no I/O) in one process, then in two at once; on
 two free cores two processes finish two loops in the time of one (2.0x), and what this
 virtual machine gives instead bounds what two workers can give.
-The three run one after the other in each of ``--rounds`` rounds, and the ratios are taken
+The three run one after the other in each of ``--rounds`` rounds (every other round in the
+reverse order), and the ratios are taken
 round by round (their median is the figure): this virtual machine's cores change speed from
 one minute to the next, which a single run of each would read as a speed-up or a loss.
 Per-job overhead (target <= 0.2 s): the time from sending a job to a worker to its
@@ -21,7 +22,7 @@ give each session an equal share of the cores however many processes it runs, so
 The last table estimates 100,000 images on N machines from the measured time and
 peak memory per image. The wall: the bundled cement-block photo, resized.
 
-    make bench BENCH_ARGS="batch"            # --jobs 24 --rounds 3 (defaults)
+    make bench BENCH_ARGS="batch"            # --jobs 24 --rounds 5 (defaults)
 """
 
 from __future__ import annotations
@@ -120,7 +121,7 @@ def _same_bytes(cwd: Path, a: str, b: str, jobs: int) -> bool:
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="bench_batch")
     parser.add_argument("--jobs", type=int, default=24)
-    parser.add_argument("--rounds", type=int, default=3, help="rounds of the three runs")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of the three runs")
     args, _ = parser.parse_known_args(argv)
     load = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
@@ -158,10 +159,13 @@ def main(argv: list[str]) -> None:
         cpus: dict[str, float] = {"one": 0.0, "two": 0.0}
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
+            ways = [("one", {"workers": 1}), ("two", {"workers": 2}),
+                    ("dask", {"scheduler": cluster.scheduler_address})]
             for r in range(args.rounds):
                 ceilings.append(_ceiling())
-                for how, options in (("one", {"workers": 1}), ("two", {"workers": 2}),
-                                     ("dask", {"scheduler": cluster.scheduler_address})):
+                # every other round in the reverse order: a drift of the cores' speed over
+                # a round then favours each way as often as it hurts it
+                for how, options in ways if r % 2 == 0 else ways[::-1]:
                     (cwd / f"{how}{r}").mkdir()
                     cpu = _children_cpu()
                     seconds, outcomes = _timed(_lines(f"{how}{r}", args.jobs), cwd, **options)

@@ -35,6 +35,11 @@ def _serve(conn, threads: int, methods: list[str]) -> None:
         if job is None:
             break
         conn.send(("done", run_job(job)))
+    # Every output is written (atomically, synced) and reported: leave at once, without the
+    # interpreter's teardown of numba's and OpenCV's modules (a few tenths of a second the
+    # batch would wait for at its end).
+    conn.close()
+    os._exit(0)
 
 
 @contextlib.contextmanager
@@ -62,6 +67,7 @@ class _Worker:
             self.process.start()
         child.close()
         self.ready = False
+        self.stopped = False
         self.job: Job | None = None
         self.sent = 0.0
 
@@ -74,9 +80,15 @@ class _Worker:
             with contextlib.suppress(OSError):
                 os.kill(self.process.pid, signal.SIGINT)
 
+    def stop(self) -> None:
+        """Tell the worker to leave once its job is done (it reads None)."""
+        if not self.stopped:
+            self.stopped = True
+            with contextlib.suppress(OSError, BrokenPipeError):
+                self.conn.send(None)
+
     def close(self, timeout: float) -> None:
-        with contextlib.suppress(OSError, BrokenPipeError):
-            self.conn.send(None)
+        self.stop()
         self.process.join(timeout)
         if self.process.is_alive():
             self.process.kill()
@@ -138,6 +150,8 @@ def run_local(jobs: list[Job], workers: int, finish, methods: list[str]) -> None
         _stop(pool, finish)
         raise
     finally:
+        for worker in pool:  # all told first: they leave side by side
+            worker.stop()
         for worker in pool:
             worker.close(_STOP_GRACE_S)
 
