@@ -42,11 +42,10 @@ def warm(threads: int | None = None, methods: Iterable[str] | None = None) -> No
 
     import cv2
     import numpy as np
+    from tqdm import tqdm
 
     from .. import cli
     from .memory import method_modules
-
-    from tqdm import tqdm
 
     for name in method_modules() if methods is None else methods:
         importlib.import_module(name)
