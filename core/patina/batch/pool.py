@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import threading
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -25,6 +26,12 @@ _STOP_GRACE_S = 10.0
 def _serve(conn, threads: int, methods: list[str]) -> None:
     """A worker process: warm up once, then run the jobs the parent sends until None."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent says when a job stops
+    from tqdm import tqdm
+
+    # The commands' progress bars lock their writes with a multiprocessing lock by default,
+    # a semaphore this process's quick exit (below) would leave to the parent's resource
+    # tracker; the worker is one process, a thread lock serves.
+    tqdm.set_lock(threading.RLock())
     warm(threads, methods)
     conn.send(("ready", os.getpid()))
     while True:

@@ -42,7 +42,6 @@ def warm(threads: int | None = None, methods: Iterable[str] | None = None) -> No
 
     import cv2
     import numpy as np
-    from tqdm import tqdm
 
     from .. import cli
     from .memory import method_modules
@@ -50,10 +49,6 @@ def warm(threads: int | None = None, methods: Iterable[str] | None = None) -> No
     for name in method_modules() if methods is None else methods:
         importlib.import_module(name)
     cli.build_parser()
-    # The commands' progress bars (tqdm) lock their writes with a multiprocessing lock by
-    # default, a semaphore the worker's quick exit (pool._serve) would leave to the
-    # parent's resource tracker; a worker is one process, a thread lock serves.
-    tqdm.set_lock(threading.RLock())
     if threads:
         cv2.setNumThreads(threads)
     # NumPy's legacy global generator on purpose: the state a job could leave behind.
