@@ -118,6 +118,25 @@ def test_an_interrupt_while_writing_leaves_nothing(tmp_path, monkeypatch):
     assert image.load(tmp_path / "m" / "n" / "mask_0.png").min() == 1.0
 
 
+def test_an_interrupt_as_the_temporary_file_is_made_leaves_nothing(tmp_path, monkeypatch):
+    """Ctrl-C just after the second output's temporary file was created, before the call
+    that made it returned (a batch worker's SIGINT, seen once in CI): nothing is left."""
+    real, calls = os.open, []
+
+    def interrupted_open(path, flags, *args, **kwargs):
+        fd = real(path, flags, *args, **kwargs)
+        calls.append(path)
+        if len(calls) == 2:
+            os.close(fd)
+            raise KeyboardInterrupt("interrupted in open")
+        return fd
+
+    monkeypatch.setattr(os, "open", interrupted_open)
+    with pytest.raises(KeyboardInterrupt, match=r"^interrupted in open$"):
+        image.write_files([(tmp_path / "a.png", b"a"), (tmp_path / "b.png", b"b")])
+    assert len(calls) == 2 and list(tmp_path.iterdir()) == []
+
+
 def test_api_save_failure_names_the_output_not_the_temporary_file(tmp_path, monkeypatch):
     _fail_on_write(monkeypatch, 1, OSError(errno.EROFS, "Read-only file system"))
     with pytest.raises(InputError, match=r"path: .*'[^']*o\.png' \(writing failed: Read-only"):

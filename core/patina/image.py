@@ -12,6 +12,7 @@ import contextlib
 import contextvars
 import numbers
 import os
+import secrets
 import stat
 import struct
 import tempfile
@@ -353,6 +354,23 @@ def recorded_writes() -> Iterator[list[Path]]:
         _WRITTEN.reset(token)
 
 
+def _staged_file(path: Path, label: str, staged: list[tuple[str, Path, str]]) -> int:
+    """Create a new temporary file beside ``path``; its descriptor.
+
+    Its name joins ``staged`` before the file exists: an interrupt (Ctrl-C in a batch
+    worker) at any moment after leaves nothing behind, where ``tempfile.mkstemp`` could be
+    interrupted between creating the file and returning its name.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    while True:
+        tmp = str(path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp")
+        staged.append((tmp, path, label))
+        try:
+            return os.open(tmp, flags, 0o600)
+        except FileExistsError:  # another writer's: not ours to remove
+            staged.pop()
+
+
 def write_files(items: Iterable[tuple[PathLike, bytes]], names: Iterable[str] | None = None
                 ) -> None:
     """Write several files all or nothing: each to a temporary file in its folder, then rename.
@@ -379,9 +397,7 @@ def write_files(items: Iterable[tuple[PathLike, bytes]], names: Iterable[str] | 
                 for d in reversed(missing):
                     d.mkdir()
                     created.append(d)
-                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                           dir=path.parent)
-                staged.append((tmp, path, label))
+                fd = _staged_file(path, label, staged)
                 with os.fdopen(fd, "wb") as f:
                     os.fchmod(f.fileno(), _file_mode(path))
                     f.write(data)

@@ -222,10 +222,15 @@ def serve_socket(path: str | Path, parent: int | None = None, poll: float = 2.0)
     path = Path(path)
     path.unlink(missing_ok=True)  # the caller found nobody listening there
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    # Bound and listening under a temporary name first, then renamed into place: a client
+    # that sees the path can connect (bound but not yet listening, it was refused).
+    staged = path.with_name(f".{os.getpid()}.sock")  # no longer than most names: the limit
     try:
-        listener.bind(str(path))
-        path.chmod(0o600)
+        staged.unlink(missing_ok=True)
+        listener.bind(str(staged))
+        staged.chmod(0o600)
         listener.listen(4)
+        os.replace(staged, path)
         listener.settimeout(poll)
         while parent is None or _alive(parent):
             try:
@@ -243,6 +248,7 @@ def serve_socket(path: str | Path, parent: int | None = None, poll: float = 2.0)
                         stream.close()
     finally:
         listener.close()
+        staged.unlink(missing_ok=True)
         path.unlink(missing_ok=True)
     return 0
 
