@@ -258,13 +258,11 @@ def test_socket_bridge_survives_a_client_that_hangs_up_mid_job(scene, tmp_path):
         folder = tmp_path / "job"
         folder.mkdir()
         save_request(folder, request, patina.__version__)
-        client = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        client.connect(str(path))
-        client.sendall(f"run {folder}\n".encode())
-        stream = client.makefile("r", encoding="utf-8")
-        assert stream.readline().startswith("progress")  # at work: now the host dies
-        stream.close()
-        client.close()
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as client:
+            client.connect(str(path))  # the path shows once the server listens
+            client.sendall(f"run {folder}\n".encode())
+            with client.makefile("r", encoding="utf-8") as stream:
+                assert stream.readline().startswith("progress")  # at work: the host dies
         # the job stops and the bridge serves the next host
         result = Bridge(sys.executable, patina.__version__, socket=path).run(
             Request("segment", {"method": "ip"}, request.rasters))
