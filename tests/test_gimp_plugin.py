@@ -306,10 +306,13 @@ def test_the_dialog_previews_the_job_and_cancel_leaves_the_image(gimp):
         shown.append(("a new value", pane.pixbuf, core_preview({"water_amount": 120.0})))
         GLib.run_pending()  # nothing changed: the pane stays
         assert pane.pixbuf is shown[-1][1]
-        # a second source line drawn on the canvas, no argument changed
+        # a second source line drawn on the canvas, no argument changed: within a glance
+        # (GLANCE_MS), before the next full look (WATCH_MS)
         cases.add_path(image, "source 2", [(x, y + 12) for x, y in source])
-        GLib.run_pending()  # the look at the image sees it
-        GLib.run_pending()  # and the preview runs
+        quick = plugin["GLANCE_MS"]
+        assert quick < plugin["WATCH_MS"]
+        GLib.run_pending(longest=quick)  # the glance sees it and reads the image
+        GLib.run_pending(longest=quick)  # and the preview runs
         shown.append(("a source line drawn", pane.pixbuf,
                       core_preview({"water_amount": 120.0})))
 
@@ -326,6 +329,29 @@ def test_the_dialog_previews_the_job_and_cancel_leaves_the_image(gimp):
         assert pixbuf.data == want.data, what
     assert len({pixbuf.data for _, pixbuf, _ in shown}) == 3  # each change shows
     assert cases.state(image)["layers"] == layers  # no layer added, none changed
+
+
+def test_a_glance_sees_a_moved_layer_a_new_path_and_paint(gimp):
+    """The dialog preview's cue to read the image again (_glance, every GLANCE_MS): the same
+    image glances the same; a layer moved, a path drawn and paint on the photograph each
+    change it."""
+    import gimp_cases as cases
+
+    image, layer, _, (source, _) = cases.stains_image("U8_NON_LINEAR")
+    strokes = cases.add_scribbles(image, [(4, 4, 12, 3, cases.RED)])
+    procedure = gimp.get_pdb().lookup_procedure("patina-water-stains")
+    glance = type(procedure.plugin).run.__globals__["_glance"]
+    seen = [glance(image)]
+    assert glance(image) == seen[0]
+    strokes.set_offsets(3, 2)
+    seen.append(glance(image))
+    cases.add_path(image, "source 2", [(x, y + 12) for x, y in source])
+    seen.append(glance(image))
+    pixels = cases.read(layer)
+    pixels[:, :, :3] = 1.0 - pixels[:, :, :3]
+    cases.write(layer, pixels)
+    seen.append(glance(image))
+    assert len(set(seen)) == 4
 
 
 def test_a_switch_greys_the_parameters_it_leaves_unused(gimp):

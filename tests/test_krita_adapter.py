@@ -328,6 +328,24 @@ def test_the_inputs_fingerprint_follows_the_canvas():
                                       water_amount=60.0) != second
 
 
+def test_a_glance_sees_a_new_shape_and_paint():
+    """The docker's cue to read the document again (adapter.glance, every 100 ms): the
+    same document glances the same; a new vector shape and paint on the photograph each
+    change it."""
+    doc, photo = stains_doc()
+    first = adapter.glance(doc)
+    assert adapter.glance(doc) == first
+    more = doc.createVectorLayer("source 2")
+    more.add_path("path0", "M 2 8 L 17 8")
+    doc.rootNode().addChildNode(more, photo)
+    second = adapter.glance(doc)
+    assert second != first
+    pixels = np.round(stored(photo) * 255) / 255
+    pixels[4:12, 4:12, :3] = 0
+    photo.setPixelData(krita._encode(pixels, photo.space), 0, 0, W, H)
+    assert adapter.glance(doc) != second
+
+
 def weathering_doc():
     """The gear sample's 40 x 28 crop, a selection and a vector layer 'weathering'."""
     doc, photo = make_doc(strokes=False)

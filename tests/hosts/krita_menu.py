@@ -95,6 +95,11 @@ def click(window, job):
         time.sleep(0.02)
     preview = _pane(docker)
     document = Krita.instance().activeDocument()
+    glance_s = None
+    if document is not None:  # what the docker's glance every 100 ms costs here
+        begun = time.perf_counter()
+        patina_krita.adapter.glance(document)
+        glance_s = time.perf_counter() - begun
     if job == "water_stains" and document is not None:
         # A source line drawn on the canvas, no field changed: the docker, looking at the
         # document every second, previews again.
@@ -143,7 +148,7 @@ def click(window, job):
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,
             "squashed": squashed, "fields": len(fields), "fields_in_view": in_view,
-            "viewport": viewport, "docker_height": docker.height()}
+            "viewport": viewport, "docker_height": docker.height(), "glance_s": glance_s}
 
 
 def main(out):

@@ -247,9 +247,36 @@ class Node(_InSpace):
     def shapes(self):
         return list(self._shapes)
 
+    def thumbnail(self, w, h):
+        """A QImage-like reduction of the layer (its stored bytes, every n-th pixel)."""
+        full = np.frombuffer(self.data, DTYPES[self.space[1]]).reshape(
+            self.document.height(), self.document.width(), -1)
+        step = max(1, -(-max(full.shape[:2]) // max(w, h)))
+        return _Image(np.ascontiguousarray(full[::step, ::step]).tobytes())
+
     def add_path(self, name, d, own=None, parents=None):
         """Mock only: a path shape in points (as drawn in the vector layer)."""
         self._shapes.append(Shape(name, d, own or QTransform(), parents or QTransform()))
+
+
+class _Bits(bytes):
+    """sip.voidptr's part the adapter uses: a size to set, then bytes()."""
+
+    def setsize(self, size):
+        pass
+
+
+class _Image:
+    """QImage's part the adapter uses (constBits, sizeInBytes)."""
+
+    def __init__(self, data: bytes):
+        self._data = data
+
+    def constBits(self):
+        return _Bits(self._data)
+
+    def sizeInBytes(self):
+        return len(self._data)
 
 
 class Selection:

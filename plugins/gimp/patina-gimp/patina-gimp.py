@@ -46,6 +46,7 @@ MENU = "<Image>/Filters/Patina"
 PREVIEW_SIDE = 256  # the dialog stays within a 1280 x 800 screen
 PREVIEW_DELAY_MS = 60
 WATCH_MS = 1000  # how often the preview looks at the layers and paths the job reads
+GLANCE_MS, GLANCE_SIDE = 100, 32  # how often it glances at the image, and its previews' side
 HELP_DOMAIN = "patina"  # the plug-in's help domain (GIMP's own manual is "gimp-help")
 # babl colour models by channel count: colours are sRGB-encoded (primed); one channel is a
 # mask (the selection), which is coverage, not light: linear "Y".
@@ -195,15 +196,9 @@ class GimpHost:
         return _read(self.gimp_layer, 0, 0, self.width, self.height,
                      4 if self.gimp_layer.has_alpha() else 3, self.native)
 
-    def _all_layers(self, items):
-        for item in items:
-            yield item
-            if item.is_group():
-                yield from self._all_layers(item.get_children())
-
     def _named(self, name):
         """The layers (groups' children included) called ``name``, top first."""
-        return [la for la in self._all_layers(self.gimp_image.get_layers())
+        return [la for la in _all_layers(self.gimp_image.get_layers())
                 if la.get_name().strip().lower() == name.lower()]
 
     def layer(self, name, item=None):
@@ -219,7 +214,7 @@ class GimpHost:
 
     def layers(self, prefix, item=None):
         found = [item] if item is not None else [
-            la for la in self._all_layers(self.gimp_image.get_layers())
+            la for la in _all_layers(self.gimp_image.get_layers())
             if not la.is_group() and la != self.gimp_layer
             and hosts.is_named(la.get_name(), prefix)]
         placed = []
@@ -446,6 +441,33 @@ def _request(job, host, config):
                          f"{host.gimp_layer.get_id()}")
 
 
+def _all_layers(items):
+    """``items`` and, within groups, their children, top first."""
+    for item in items:
+        yield item
+        if item.is_group():
+            yield from _all_layers(item.get_children())
+
+
+def _glance(image):
+    """A quick look at ``image``: each layer's place, size, visibility and small preview,
+    the selection's bounds and preview, each path's control points. When it changes, the
+    dialog's preview reads the job's layers and paths again (reading them every
+    GLANCE_MS would take a large image's time each time)."""
+    def preview(drawable):
+        return drawable.get_thumbnail_data(GLANCE_SIDE, GLANCE_SIDE)[0].get_data()
+
+    layers = tuple((la.get_id(), tuple(la.get_offsets()), la.get_width(), la.get_height(),
+                    la.get_visible(), preview(la))
+                   for la in _all_layers(image.get_layers()))
+    paths = tuple((path.get_id(), path.get_name(),
+                   tuple(tuple(path.stroke_get_points(stroke)[1])
+                         for stroke in path.get_strokes()))
+                  for path in image.get_paths())
+    selection = (tuple(Gimp.Selection.bounds(image)), preview(image.get_selection()))
+    return layers, paths, selection
+
+
 def _add_preview(dialog, config, host, job):
     """A pane at the foot of ``dialog`` that shows the job's result over the photograph as
     its arguments change (a preview run of the session process, :attr:`Request.preview`),
@@ -465,9 +487,10 @@ def _add_preview(dialog, config, host, job):
         widget.show()
     pending = []
     # GIMP's canvas stays live while the dialog is open (the user may paint on the brush
-    # layer, move an object layer, edit a path): the layers and paths the job reads are
-    # read again every WATCH_MS (longer where reading them takes long), and the pane follows
-    # when they differ. A new value alone reuses what was read last.
+    # layer, move an object layer, edit a path): a glance at the image every GLANCE_MS
+    # (:func:`_glance`) reads the job's layers and paths again when it sees a change, and so
+    # does a look every WATCH_MS (longer where reading them takes long) for what a glance
+    # misses; the pane follows when they differ. A new value alone reuses what was read.
     seen = {}
 
     def chosen_ids():
@@ -513,27 +536,40 @@ def _add_preview(dialog, config, host, job):
             GLib.source_remove(source)
         pending[:] = [GLib.timeout_add(PREVIEW_DELAY_MS, update)]
 
-    watching = []
-
-    def watch():
-        begun = time.monotonic()
+    def look():
         now = read()
         if now["digest"] != seen.get("digest"):
             seen.update(now)
             changed()
+
+    watching = []
+
+    def watch():  # every layer and path read: what a glance misses (a few pixels changed)
+        begun = time.monotonic()
+        look()
         # reading a large image takes a while: look less often than 10 times its cost
         wait = max(WATCH_MS, round(10_000 * (time.monotonic() - begun)))
         watching[:] = [GLib.timeout_add(wait, watch)]
         return False
 
+    glanced = [_glance(host.gimp_image)]
+
+    def glance():  # an object moved, a path edited, a stroke painted: read at once
+        now = _glance(host.gimp_image)
+        if now != glanced[0]:
+            glanced[0] = now
+            look()
+        return True
+
     handler = config.connect("notify", changed)
     changed()
     watching[:] = [GLib.timeout_add(WATCH_MS, watch)]
+    glancing = GLib.timeout_add(GLANCE_MS, glance)
 
     def stop():
         """The dialog has ended: no preview may run after it."""
         config.disconnect(handler)
-        for source in pending + watching:
+        for source in pending + watching + [glancing]:
             GLib.source_remove(source)
         pending.clear()
         watching.clear()

@@ -32,7 +32,7 @@ from array import array
 
 from krita import Krita, Selection
 
-__all__ = ["BY_NAME", "KritaHost", "apply", "choice_items", "chosen_item", "hosts",
+__all__ = ["BY_NAME", "KritaHost", "apply", "choice_items", "chosen_item", "glance", "hosts",
            "inputs_fingerprint", "mode", "named_key", "prepare", "preview", "read_rgba", "run",
            "svg_strokes", "target_node", "to_document_space"]
 
@@ -521,6 +521,23 @@ def inputs_fingerprint(method: str, document=None, /, *, node=None, **params) ->
     except hosts.JobError as err:
         return f"missing: {err}"
     return request.inputs_digest()
+
+
+def glance(document, side: int = 32) -> tuple:
+    """A quick look at ``document``: each layer's id, place and small thumbnail, each vector
+    shape's SVG. The docker reads the job's inputs again (:func:`inputs_fingerprint`) when
+    it changes: reading them takes a large image's time, a glance a few milliseconds."""
+    seen = []
+    for node in _nodes(document.rootNode()):
+        box = node.bounds()
+        thumb = node.thumbnail(side, side)
+        bits = thumb.constBits()
+        bits.setsize(thumb.sizeInBytes())
+        shapes = tuple(shape.toSvg() for shape in node.shapes()) \
+            if node.type() == "vectorlayer" else ()
+        seen.append((node.uniqueId().toString(), node.name(), box.x(), box.y(), box.width(),
+                     box.height(), bytes(bits), shapes))
+    return tuple(seen)
 
 
 def _request(method, document, node, params):

@@ -37,6 +37,7 @@ from .adapter import (
     HERE,
     choice_items,
     chosen_item,
+    glance,
     hosts,
     inputs_fingerprint,
     mode,
@@ -53,6 +54,8 @@ PREVIEW_SIDE = 180  # a docker shares its height with the fields and the Layers 
 PREVIEW_DELAY_MS = 60
 #: How often the docker looks at the document for changes of the job's inputs.
 WATCH_MS = 1000
+#: How often it glances at the document (places, thumbnails, shapes: a few milliseconds).
+GLANCE_MS = 100
 MENU_ID = "patina"
 #: Fields the docker asks to show above the preview where the dock area has room (the
 #: Layers docker beside it still lists several layers at 1280 x 800), and the fewest it
@@ -265,6 +268,12 @@ class PatinaDocker(DockWidget):
         self._watch = QTimer(self)
         self._watch.setInterval(WATCH_MS)
         self._watch.timeout.connect(self.watch_inputs)
+        # ... and glanced at every GLANCE_MS (adapter.glance: the layers' places and
+        # thumbnails, the shapes), read at once when the glance changes.
+        self._glanced = None
+        self._glance = QTimer(self)
+        self._glance.setInterval(GLANCE_MS)
+        self._glance.timeout.connect(self.glance_inputs)
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
@@ -336,10 +345,11 @@ class PatinaDocker(DockWidget):
         self._clear_preview()
         self.preview.setVisible(bool(job.preview))
         self._watched = None
-        if job.preview:
-            self._watch.start()
-        else:
-            self._watch.stop()
+        for timer in (self._watch, self._glance):
+            if job.preview:
+                timer.start()
+            else:
+                timer.stop()
         self.schedule_preview()
 
     def _rows_height(self, rows: int) -> int:
@@ -364,6 +374,16 @@ class PatinaDocker(DockWidget):
         if seen != self._watched:  # since the last preview
             self._watched = seen
             self.schedule_preview()
+
+    def glance_inputs(self) -> None:
+        """Look at what the job reads as soon as a glance at the document sees a change."""
+        document = Krita.instance().activeDocument()
+        if document is None or not self.isVisible() or not self.preview_box.isChecked():
+            return
+        now = glance(document)
+        if now != self._glanced:
+            self._glanced = now
+            self.watch_inputs()
 
     def schedule_preview(self, *_) -> None:
         """Preview again once the fields have not changed for a moment (a drag sends many

@@ -25,12 +25,12 @@ class Bytes:
         return len(self._data)
 
 
-_TIMEOUTS: dict[int, tuple] = {}  # source id -> (function, args)
+_TIMEOUTS: dict[int, tuple] = {}  # source id -> (function, args, interval in ms)
 
 
 def timeout_add(interval: int, function, *args) -> int:
     source = 1 + max(_TIMEOUTS, default=0)
-    _TIMEOUTS[source] = (function, args)
+    _TIMEOUTS[source] = (function, args, interval)
     return source
 
 
@@ -38,13 +38,16 @@ def source_remove(source: int) -> bool:
     return _TIMEOUTS.pop(source, None) is not None
 
 
-def run_pending() -> int:
-    """Run the timeouts added so far, as their intervals passed; returns how many ran."""
+def run_pending(longest: int | None = None) -> int:
+    """Run the timeouts added so far, as their intervals passed (only those of at most
+    ``longest`` ms: that much time passed); returns how many ran."""
     ran = 0
     for source in sorted(_TIMEOUTS):
-        entry = _TIMEOUTS.pop(source, None)
-        if entry is not None:
-            if entry[0](*entry[1]):  # True: again, at the next interval
-                _TIMEOUTS[source] = entry
-            ran += 1
+        entry = _TIMEOUTS.get(source)
+        if entry is None or (longest is not None and entry[2] > longest):
+            continue
+        del _TIMEOUTS[source]
+        if entry[0](*entry[1]):  # True: again, at the next interval
+            _TIMEOUTS[source] = entry
+        ran += 1
     return ran

@@ -205,6 +205,16 @@ class Drawable:
     def get_visible(self) -> bool:
         return self._visible
 
+    def get_thumbnail_data(self, width: int, height: int) -> tuple[GLib.Bytes, int, int, int]:
+        """(bytes, width, height, bytes per pixel) of a nearest-neighbour reduction to at most
+        ``width`` x ``height``, 8 bits per channel, as GIMP gives a layer's preview."""
+        h, w, c = self._data.shape
+        scale = min(1.0, width / w, height / h)
+        rows = (np.arange(max(1, round(h * scale))) / scale).astype(int)
+        cols = (np.arange(max(1, round(w * scale))) / scale).astype(int)
+        small = np.clip(np.round(self._data[rows][:, cols] * 255), 0, 255).astype(np.uint8)
+        return GLib.Bytes.new(small.tobytes()), small.shape[1], small.shape[0], c
+
     def get_id(self) -> int:
         return self._id
 
@@ -272,6 +282,15 @@ class Selection:
     @staticmethod
     def is_empty(image: Image) -> bool:
         return not np.any(image._selection._data > 0)
+
+    @staticmethod
+    def bounds(image: Image) -> tuple[bool, int, int, int, int]:
+        """(non-empty, x1, y1, x2, y2) of the selection (the whole image when empty)."""
+        ys, xs = np.nonzero(image._selection._data[:, :, 0] > 0)
+        if not len(ys):
+            h, w = image._selection._data.shape[:2]
+            return False, 0, 0, w, h
+        return True, int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
 
 
 class Path:
