@@ -70,6 +70,7 @@ def click(window, job):
     entry.trigger()
     for _ in range(3):  # the new rows are laid out over a few passes of the event loop
         QApplication.processEvents()
+    status = docker.status.text()  # as the job is shown (a Run below changes it)
     shot = os.environ.get("PATINA_KRITA_MENU_SHOT")
     if shot and job == CLICKS[-1]:
         QApplication.primaryScreen().grabWindow(0).save(shot, "PNG")
@@ -111,6 +112,25 @@ def click(window, job):
             QApplication.processEvents()
             time.sleep(0.05)
         preview["after_a_source_line"] = _pane(docker)
+        # Run, clicked: the foot of the docker shows the progress bar while the job runs,
+        # then the status line with the outcome; the new layer is taken away again.
+        shown = []
+        reports = docker._progress
+
+        def progress(fraction, message):
+            shown.append(docker.foot.currentWidget() is docker.progress)
+            reports(fraction, message)
+
+        docker._progress = progress
+        before = [n.name() for n in document.rootNode().childNodes()]
+        docker.run_button.click()
+        del docker._progress
+        added = [n for n in document.rootNode().childNodes() if n.name() not in before]
+        preview["run"] = {"status": docker.status.text(), "bar_while_running": shown,
+                          "status_after": docker.foot.currentWidget() is docker.status,
+                          "added": [n.name() for n in added]}
+        for node in added:
+            node.remove()
         lines.remove()  # the document as it was, for the next window's clicks
         document.waitForDone()
         QApplication.processEvents()
@@ -144,7 +164,7 @@ def click(window, job):
                 n.name() for n in document.rootNode().childNodes() if n.type() == "paintlayer"],
             "help": opened, "help_title": _title(opened[0]) if opened else None,
             "preview": preview,
-            "visible": docker.isVisible(), "status": docker.status.text(),
+            "visible": docker.isVisible(), "status": status,
             "window": [main.frameGeometry().width(), main.frameGeometry().height()],
             "screen": [screen.width(), screen.height()], "run_bottom": run_bottom,
             "squashed": squashed, "fields": len(fields), "fields_in_view": in_view,

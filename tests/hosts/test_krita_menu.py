@@ -71,6 +71,12 @@ def test_menu_opens_each_job_in_the_docker(menu_root, files):
                 assert "source" in pane["text"], clicked
                 # then a source line drawn on the canvas: the pane shows the stains
                 assert pane["after_a_source_line"]["size"] == [64, 48], clicked
+                # and Run: the progress bar while it runs, the outcome in the status line
+                ran = pane["run"]
+                assert ran["added"] == ["Patina water stains"], clicked
+                assert ran["bar_while_running"] and all(ran["bar_while_running"]), clicked
+                assert ran["status"] == "Water Stains: added Patina water stains", clicked
+                assert ran["status_after"], clicked
             else:
                 assert pane["text"] == "Preview: open an image.", clicked
     # A switch greys the field it leaves unused: the water colour while it is estimated,

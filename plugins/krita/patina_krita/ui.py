@@ -28,6 +28,7 @@ from PyQt5.QtWidgets import (
     QPushButton,
     QScrollArea,
     QSpinBox,
+    QStackedWidget,
     QVBoxLayout,
     QWidget,
 )
@@ -279,7 +280,6 @@ class PatinaDocker(DockWidget):
         self.progress.setValue(0)
         self.progress.setFormat("")
         self.progress.setTextVisible(True)
-        layout.addWidget(self.progress)
         buttons = QHBoxLayout()
         self.run_button = QPushButton("Run")
         self.run_button.clicked.connect(self.run_job)
@@ -295,7 +295,12 @@ class PatinaDocker(DockWidget):
         layout.addLayout(buttons)
         self.status = QLabel()
         self.status.setWordWrap(True)
-        layout.addWidget(self.status)
+        # The progress bar while a job runs, the status line (the last outcome) otherwise:
+        # one row of the docker's height for both, which the fields get back.
+        self.foot = QStackedWidget()
+        self.foot.addWidget(self.status)
+        self.foot.addWidget(self.progress)
+        layout.addWidget(self.foot)
         self.setWidget(body)
         self._show_job()
 
@@ -441,6 +446,7 @@ class PatinaDocker(DockWidget):
     def cancel(self) -> None:
         self._cancel = True
         self.status.setText("Cancelling...")
+        self.progress.setFormat("Cancelling... %p%")
 
     def run_job(self) -> None:
         """Run the shown job on the active layer; an error goes to a message box."""
@@ -449,6 +455,7 @@ class PatinaDocker(DockWidget):
         self.run_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
         self.status.setText(f"{job.label}: running")
+        self.foot.setCurrentWidget(self.progress)
         try:
             added = run(job.name, Krita.instance().activeDocument(), progress=self._progress,
                         **self.values(), **self.chosen())
@@ -467,6 +474,7 @@ class PatinaDocker(DockWidget):
             self.cancel_button.setEnabled(False)
             self.progress.setValue(0)
             self.progress.setFormat("")
+            self.foot.setCurrentWidget(self.status)
 
 
 def docker(window=None):
