@@ -308,9 +308,20 @@ def test_the_dialog_previews_the_job_and_cancel_leaves_the_image(gimp):
         assert pane.pixbuf is shown[-1][1]
         # a second source line drawn on the canvas, no argument changed: within a glance
         # (GLANCE_MS), before the next full look (WATCH_MS)
-        cases.add_path(image, "source 2", [(x, y + 12) for x, y in source])
         quick = plugin["GLANCE_MS"]
         assert quick < plugin["WATCH_MS"]
+        # a glance that meets an error of GIMP's (an item removed as it looked) goes on
+        real = plugin["_glance"]
+
+        def failing(image):
+            raise GLib.Error("no such item")
+
+        plugin["_glance"] = failing
+        try:
+            GLib.run_pending(longest=quick)
+        finally:
+            plugin["_glance"] = real
+        cases.add_path(image, "source 2", [(x, y + 12) for x, y in source])
         GLib.run_pending(longest=quick)  # the glance sees it and reads the image
         GLib.run_pending(longest=quick)  # and the preview runs
         shown.append(("a source line drawn", pane.pixbuf,

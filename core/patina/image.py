@@ -15,7 +15,6 @@ import os
 import secrets
 import stat
 import struct
-import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -288,13 +287,16 @@ def check_writable_folder(folder: PathLike, name: str, shown: str | None = None)
 
     This catches read-only file systems and missing permissions alike, as root too.
     """
+    staged: list[tuple[str, Path, str]] = []
     try:
-        fd, probe = tempfile.mkstemp(prefix=".patina-probe.", dir=folder)
+        os.close(_staged_file(Path(folder) / "patina-probe", name, staged))
     except OSError as err:
         raise InputError(name, "a file in a writable folder", shown or str(folder),
                          f"cannot create files in {folder}: {err.strerror}") from None
-    os.close(fd)
-    os.unlink(probe)
+    finally:  # the probe is gone, also after an interrupt
+        for probe, _, _ in staged:
+            with contextlib.suppress(OSError):
+                os.unlink(probe)
 
 
 def check_output_path(

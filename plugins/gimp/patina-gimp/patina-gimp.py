@@ -537,7 +537,10 @@ def _add_preview(dialog, config, host, job):
         pending[:] = [GLib.timeout_add(PREVIEW_DELAY_MS, update)]
 
     def look():
-        now = read()
+        try:
+            now = read()
+        except GLib.Error:  # an item removed while it was read: the next look reads again
+            return
         if now["digest"] != seen.get("digest"):
             seen.update(now)
             changed()
@@ -555,7 +558,10 @@ def _add_preview(dialog, config, host, job):
     glanced = [_glance(host.gimp_image)]
 
     def glance():  # an object moved, a path edited, a stroke painted: read at once
-        now = _glance(host.gimp_image)
+        try:
+            now = _glance(host.gimp_image)
+        except GLib.Error:  # an item removed while it was looked at: the next glance sees it
+            return True
         if now != glanced[0]:
             glanced[0] = now
             look()
