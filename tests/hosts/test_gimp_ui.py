@@ -17,6 +17,21 @@ from ui import GIMP_LOG, gimp_ui, poll
 from patina import hosts
 
 GO = "/tmp/patina-ui-go"  # tells cancel_case to start the run
+#: A folder in the root for the dialogs' screenshots, when set (for a look at them).
+SHOTS = os.environ.get("PATINA_GIMP_DIALOG_SHOTS")
+
+
+def _shot(display, name):
+    """A screenshot of the display as ``name``.png in :data:`SHOTS`, when it is set."""
+    if SHOTS:
+        display.run("scrot", "-o", f"{SHOTS}/{name}.png")
+
+
+def _clean_log(root):
+    """GIMP's log of the run, which must hold no Python traceback."""
+    log = root.host_path(GIMP_LOG).read_text(errors="replace")
+    assert "Traceback" not in log, log[-4000:]
+    return log
 
 
 @pytest.fixture(scope="module")
@@ -132,13 +147,11 @@ def test_a_dialog_with_switches_opens(root):
     code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', 'patina-reflection-matte')"
     with gimp_ui(root, code, ready) as display:
         dialog = display.window("Patina: Reflection Matte", timeout=90)
-        shot = os.environ.get("PATINA_GIMP_DIALOG_SHOT")
-        if shot:
-            time.sleep(1.0)
-            display.run("scrot", "-o", shot)
+        if SHOTS:
+            display.settled()
+        _shot(display, "patina-reflection-matte")
         display.key(dialog, "Escape")
-    log = root.host_path(GIMP_LOG).read_text(errors="replace")
-    assert "Traceback" not in log, log[-4000:]
+    _clean_log(root)
 
 
 @pytest.mark.parametrize("procedure, title", [
@@ -148,20 +161,16 @@ def test_a_dialog_shows_the_layers_and_paths_it_reads(root, procedure, title):
     """Segment's dialog has a layer chooser for its strokes (GIMP's procedure dialog makes a
     DrawableChooser for the layer argument); Water Stains' has its path combo boxes (GIMP
     3.0 has no widget for a path argument); GIMP made a widget for every argument the
-    plug-in's dialog asked for. PATINA_GIMP_DIALOG_SHOTS names a folder (in the root) for
-    the screenshots."""
+    plug-in's dialog asked for (screenshots: :data:`SHOTS`)."""
     ready, widgets = "/tmp/patina-ui-ready", "/tmp/patina-ui-widgets.json"
     root.host_path(widgets).unlink(missing_ok=True)
     code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', '{procedure}', '{widgets}')"
     with gimp_ui(root, code, ready) as display:
         dialog = display.window(title, timeout=90)
         display.settled()
-        shots = os.environ.get("PATINA_GIMP_DIALOG_SHOTS")
-        if shots:
-            display.run("scrot", "-o", f"{shots}/{procedure}.png")
+        _shot(display, procedure)
         display.key(dialog, "Escape")
-    log = root.host_path(GIMP_LOG).read_text(errors="replace")
-    assert "Traceback" not in log, log[-4000:]
+    log = _clean_log(root)
     assert "non supported type" not in log, log[-4000:]
     found = json.loads(root.host_path(widgets).read_text())
     if procedure == "patina-segment":
@@ -249,12 +258,9 @@ def test_the_dialog_previews_and_follows_a_changed_argument(root):
         # the stroke, 51 px wide on the 640 px photograph, is a fifth as wide in the pane:
         # some 0.8 % of the dialog
         painted = pane_changed(before, 0.003)
-        shots = os.environ.get("PATINA_GIMP_DIALOG_SHOTS")
-        if shots:
-            display.run("scrot", "-o", f"{shots}/painted.png")
+        _shot(display, "painted")
         display.key(dialog, "Escape")
-    log = root.host_path(GIMP_LOG).read_text(errors="replace")
-    assert "Traceback" not in log, log[-4000:]
+    _clean_log(root)
     assert changed, "the preview did not follow the change"
     assert painted, "the preview did not follow the stroke painted on the canvas"
 

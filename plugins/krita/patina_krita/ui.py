@@ -370,10 +370,16 @@ class PatinaDocker(DockWidget):
         return (sum(heights) + gaps + margins.top() + margins.bottom()
                 + self.scroll.horizontalScrollBar().sizeHint().height())
 
+    def _previewed_document(self):
+        """The active document while the pane shows its preview (else None: nothing to
+        watch)."""
+        document = Krita.instance().activeDocument()
+        return document if self.isVisible() and self.preview_box.isChecked() else None
+
     def watch_inputs(self) -> None:
         """Preview again when what the job reads from the document has changed."""
-        document = Krita.instance().activeDocument()
-        if document is None or not self.isVisible() or not self.preview_box.isChecked():
+        document = self._previewed_document()
+        if document is None:
             return
         seen = inputs_fingerprint(self.job().name, document, **self.values(), **self.chosen())
         if seen != self._watched:  # since the last preview
@@ -382,8 +388,8 @@ class PatinaDocker(DockWidget):
 
     def glance_inputs(self) -> None:
         """Look at what the job reads as soon as a glance at the document sees a change."""
-        document = Krita.instance().activeDocument()
-        if document is None or not self.isVisible() or not self.preview_box.isChecked():
+        document = self._previewed_document()
+        if document is None:
             return
         now = glance(document)
         if now != self._glanced:
