@@ -11,6 +11,7 @@ nothing covers the image window and it can take the keyboard focus.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -46,15 +47,27 @@ def _spawn(root: Root, log: str, *command: str) -> subprocess.Popen:
                                 stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
 
 
+def _group_alive(group: int) -> bool:
+    try:
+        os.killpg(group, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 def _stop(proc: subprocess.Popen) -> None:
-    """Stop ``proc`` and everything it started (its own process group)."""
-    if proc.poll() is None:
+    """Stop ``proc`` and everything it started (its own process group).
+
+    The group, not only ``proc``: dbus-run-session ends at once on SIGTERM, while the GIMP
+    it started, with a plug-in's dialog open, outlived it and kept that plug-in running
+    into later tests (whose checks for a running plug-in then failed).
+    """
+    with contextlib.suppress(ProcessLookupError):
         os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
+    if not poll(lambda: not _group_alive(proc.pid), 15):
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    proc.wait()
 
 
 def poll(condition, timeout: float, every: float = 0.2):
