@@ -37,9 +37,12 @@ job's output (run chained steps as two job files, one after the other).
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import threading
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 
 from ..errors import InputError
 from ..progress import Progress, check_progress, report
@@ -172,9 +175,10 @@ def run(jobs: Iterable[str | Job], *, workers: int | None = None, scheduler: str
         report(progress, finished / len(todo) if todo else 1.0, ", ".join(words))
 
     def finish(outcome: Outcome) -> None:
-        outcomes[slots[outcome.job].popleft()] = outcome
-        if book is not None and outcome.status == "done":
-            book.record(outcome)
+        with _interrupt_held():  # an outcome and its journal line: both or neither
+            outcomes[slots[outcome.job].popleft()] = outcome
+            if book is not None and outcome.status == "done":
+                book.record(outcome)
         tell()
 
     try:
@@ -193,6 +197,22 @@ def run(jobs: Iterable[str | Job], *, workers: int | None = None, scheduler: str
         if book is not None:
             book.close()
     return _in_order(entries, outcomes)
+
+
+@contextlib.contextmanager
+def _interrupt_held() -> Iterator[None]:
+    """Ctrl-C held back until the block is done (then raised), in the main thread: a done
+    job recorded but not yet journaled, when Ctrl-C came between the two, was redone by
+    the next run although its outputs were whole."""
+    if threading.current_thread() is not threading.main_thread() or \
+            not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def _in_order(entries: list[Job | Outcome], outcomes: dict[int, Outcome]) -> list[Outcome]:
