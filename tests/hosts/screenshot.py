@@ -37,10 +37,8 @@ def main(argv):
             dialog = on_display("xdotool", "search", "--onlyvisible", "--name",
                                 "Patina: Water Stains").split()[0]
             on_display("xdotool", "windowsize", main_window, "1280", "800")
-            # The preview pane fills once the session process has loaded the methods: the
-            # dialog grows then.
-            height = display.geometry(dialog)[3]
-            poll(lambda: display.geometry(dialog)[3] > height, 90)
+            # The preview pane fills once the session process has loaded the methods.
+            poll(lambda: display.shows_photograph(dialog), 90)
             on_display("xdotool", "windowmove", dialog, "330", "20")
             on_display("xdotool", "mousemove", "--sync", "1270", "790")  # no tooltip
             time.sleep(1.5)

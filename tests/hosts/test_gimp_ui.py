@@ -27,6 +27,11 @@ def _shot(display, name):
         display.run("scrot", "-o", f"{SHOTS}/{name}.png")
 
 
+def _log_tail(root):
+    """The end of GIMP's log of the run (for a failure's message)."""
+    return root.host_path(GIMP_LOG).read_text(errors="replace")[-4000:]
+
+
 def _clean_log(root):
     """GIMP's log of the run, which must hold no Python traceback."""
     log = root.host_path(GIMP_LOG).read_text(errors="replace")
@@ -48,8 +53,7 @@ def test_one_undo_step_takes_back_layer_and_selection(root):
     code = f"import gimp_ui; gimp_ui.undo_case('{out}', '{ready}')"
     with gimp_ui(root, code, ready) as display:
         display.key(display.window(), "ctrl+z")  # once: GIMP's Edit > Undo shortcut
-        assert poll(root.host_path(out).exists, 90), \
-            "no report from GIMP:\n" + root.host_path(GIMP_LOG).read_text(errors="replace")[-4000:]
+        assert poll(root.host_path(out).exists, 90), "no report from GIMP:\n" + _log_tail(root)
     report = json.loads(root.host_path(out).read_text())
     assert report["status"] == "success", report["message"]
     assert report["changed_by_run"] and report["selection_changed_by_run"]
@@ -210,8 +214,7 @@ def test_help_opens_patinas_page_of_the_filter(root):
     finally:
         for path in (recorder, apps / "patina-recorder.desktop", mimeapps):
             path.unlink(missing_ok=True)
-    log = root.host_path(GIMP_LOG).read_text(errors="replace")
-    assert found, log[-4000:]
+    assert found, _log_tail(root)
     url = opened.read_text().strip()
     assert url.endswith("/patina-gimp/help/en/segment.html"), url
     page = root.host_path(url.removeprefix("file://")).read_text(encoding="utf-8")
@@ -220,15 +223,16 @@ def test_help_opens_patinas_page_of_the_filter(root):
 
 def test_the_dialog_previews_and_follows_a_changed_argument(root):
     """Water Stains' dialog (issue 22 point 3): its preview pane fills once the session
-    process runs (the dialog grows, and stays on the 1280 x 800 screen); the keyboard
-    changes an argument and the pane follows; a stroke painted on the photograph on GIMP's
-    canvas, the dialog open, shows in the pane too; Escape leaves the image."""
+    process runs (the dialog, which stays on the 1280 x 800 screen, shows a photograph); the
+    keyboard changes an argument and the pane follows; a stroke painted on the photograph on
+    GIMP's canvas, the dialog open, shows in the pane too; Escape leaves the image."""
     ready = "/tmp/patina-ui-ready"
     code = f"import gimp_ui; gimp_ui.dialog_case('{ready}', 'patina-water-stains')"
     with gimp_ui(root, code, ready) as display:
         dialog = display.window("Patina: Water Stains", timeout=90)
-        height = display.geometry(dialog)[3]
-        assert poll(lambda: display.geometry(dialog)[3] > height, 90), "no preview shown"
+        # (not the dialog's growth: the pane may fill before the dialog is first seen)
+        assert poll(lambda: display.shows_photograph(dialog), 90), \
+            "no preview shown:\n" + _log_tail(root)
         width = display.geometry(dialog)[2]
         display.run("xdotool", "windowmove", dialog, str(1280 - width), "0")  # the canvas free
         x, y, w, h = display.geometry(dialog)

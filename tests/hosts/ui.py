@@ -17,6 +17,7 @@ import signal
 import subprocess
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 from PIL import Image
@@ -35,6 +36,9 @@ CHANGED = 24
 # A screen is settled when fewer pixels than this share change between two shots: a
 # selection's marching ants never stop.
 RESTLESS = 0.001
+# A window with more colours than this shows a photograph: a dialog's widgets have 200 at
+# most; Water Stains' dialog with its preview pane, 31,600.
+PHOTO_COLOURS = 2000
 
 
 def _spawn(root: Root, log: str, *command: str) -> subprocess.Popen:
@@ -48,11 +52,15 @@ def _spawn(root: Root, log: str, *command: str) -> subprocess.Popen:
 
 
 def _group_alive(group: int) -> bool:
-    try:
-        os.killpg(group, 0)
-    except ProcessLookupError:
-        return False
-    return True
+    """Whether a process of process group ``group`` runs: zombies do not count (the group's
+    leader, once it has exited, stays a zombie until it is waited for, and ``killpg(group,
+    0)`` still succeeds on it)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError):
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if fields[0] != "Z" and int(fields[2]) == group:  # state, ppid, pgrp
+                return True
+    return False
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -114,6 +122,13 @@ class Display:
         self.run("scrot", "-o", SHOT)
         with Image.open(self.root.host_path(SHOT)) as shot:
             return np.asarray(shot.convert("RGB")).copy()
+
+    def shows_photograph(self, window: str) -> bool:
+        """Whether ``window`` shows a photograph (a preview pane filled): it has more than
+        :data:`PHOTO_COLOURS` colours, where a dialog's widgets have a few hundred."""
+        x, y, w, h = self.geometry(window)
+        pixels = self.screenshot()[y:y + h, x:x + w].reshape(-1, 3)
+        return len(np.unique(pixels, axis=0)) > PHOTO_COLOURS
 
     def settled(self, timeout: float = 60) -> np.ndarray:
         """A screenshot once two in a row are the same but for a few pixels (windows mapped
