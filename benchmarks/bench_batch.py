@@ -4,7 +4,9 @@ Same run, side by side: each job alone in this (warm) process, the job file on
 a local pool of 1 and of 2 warm workers (target: 2 workers at least 1.7x one on
 a 2-core machine), and on a ``distributed.LocalCluster`` of two worker processes
 of one thread (target: within 15 % of the 2-worker pool; the cluster is started
-before the clock, as a cluster is already running when a batch is sent to it).
+before the clock, as a cluster is already running when a batch is sent to it, and closed
+after its run: idle, its four processes took CPU from the pools' runs, and the two-worker
+pool's speed-up read 1.62-1.72x beside it where it reads 1.82-1.86x alone).
 The machine's own ceiling is measured in each round beside them: a loop of arithmetic
 that shares nothing (no memory traffic, no I/O) in one process, then in two at once; on
 two free cores two processes finish two loops in the time of one (2.0x), and what this
@@ -65,6 +67,18 @@ def _timed(lines: list[str], cwd: Path, **kwargs) -> tuple[float, list[batch.Out
     if bad:
         raise SystemExit("batch benchmark: jobs failed: " + "; ".join(bad))
     return elapsed, outcomes
+
+
+def _on_cluster(lines: list[str], cwd: Path) -> float:
+    """The batch's wall time on a two-worker LocalCluster, started before the clock (a
+    cluster is already running when a batch is sent to it) and closed after it: an idle
+    cluster's processes (heartbeats, system monitors) would otherwise take CPU from the
+    local pools' runs, the two-worker one most (no core is left idle to absorb them)."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
+        return _timed(lines, cwd, scheduler=cluster.scheduler_address)[0]
 
 
 def _children_cpu() -> float:
@@ -152,29 +166,26 @@ def main(argv: list[str]) -> None:
         # Rounds of the three, one after the other: this virtual machine's cores change speed
         # over a minute (a job's CPU time varies by up to 1.7x between runs minutes apart),
         # so each round's ratios compare runs made under the same conditions.
-        from distributed import LocalCluster
-
         times: dict[str, list[float]] = {"one": [], "two": [], "dask": []}
         ceilings = []
         cpus: dict[str, float] = {"one": 0.0, "two": 0.0}
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                          dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
-            ways = [("one", {"workers": 1}), ("two", {"workers": 2}),
-                    ("dask", {"scheduler": cluster.scheduler_address})]
-            for r in range(args.rounds):
-                ceilings.append(_ceiling())
-                # every other round in the reverse order: a drift of the cores' speed over
-                # a round then favours each way as often as it hurts it
-                for how, options in ways if r % 2 == 0 else ways[::-1]:
-                    (cwd / f"{how}{r}").mkdir()
-                    cpu = _children_cpu()
-                    seconds, outcomes = _timed(_lines(f"{how}{r}", args.jobs), cwd, **options)
-                    times[how].append(seconds)
-                    if how in cpus:
-                        cpus[how] += _children_cpu() - cpu
-                    if (r, how) == (0, "one"):
-                        one = outcomes  # RUSAGE_CHILDREN's peak is then its worker's
-                        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+        ways = [("one", {"workers": 1}), ("two", {"workers": 2}), ("dask", None)]
+        for r in range(args.rounds):
+            ceilings.append(_ceiling())
+            # every other round in the reverse order: a drift of the cores' speed over
+            # a round then favours each way as often as it hurts it
+            for how, options in ways if r % 2 == 0 else ways[::-1]:
+                (cwd / f"{how}{r}").mkdir()
+                if options is None:
+                    times[how].append(_on_cluster(_lines(f"{how}{r}", args.jobs), cwd))
+                    continue
+                cpu = _children_cpu()
+                seconds, outcomes = _timed(_lines(f"{how}{r}", args.jobs), cwd, **options)
+                times[how].append(seconds)
+                cpus[how] += _children_cpu() - cpu
+                if (r, how) == (0, "one"):
+                    one = outcomes  # RUSAGE_CHILDREN's peak is then its worker's
+                    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
         same = _same_bytes(cwd, "alone", "one0", 3) and all(
             _same_bytes(cwd, "one0", f"{how}{r}", args.jobs)
             for how in times for r in range(args.rounds))
