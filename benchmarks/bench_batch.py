@@ -3,10 +3,11 @@
 Same run, side by side: each job alone in this (warm) process, the job file on
 a local pool of 1 and of 2 warm workers (target: 2 workers at least 1.7x one on
 a 2-core machine), and on a ``distributed.LocalCluster`` of two worker processes
-of one thread (target: within 15 % of the 2-worker pool; the cluster is started
-before the clock, as a cluster is already running when a batch is sent to it, and closed
-after its run: idle, its four processes took CPU from the pools' runs, and the two-worker
-pool's speed-up read 1.62-1.72x beside it where it reads 1.82-1.86x alone).
+of one thread (target: within 15 % of the 2-worker pool). The cluster is started, and runs
+four jobs to load the methods and their kernels, before the clock, as a cluster is already
+running when a batch is sent to it; it is closed after its run: idle, its four processes took
+CPU from the pools' runs, and the two-worker pool's speed-up read 1.62-1.79x beside it where
+it reads 1.70-2.02x without it.
 The machine's own ceiling is measured in each round beside them: a loop of arithmetic
 that shares nothing (no memory traffic, no I/O) in one process, then in two at once; on
 two free cores two processes finish two loops in the time of one (2.0x), and what this
@@ -24,7 +25,7 @@ give each session an equal share of the cores however many processes it runs, so
 The last table estimates 100,000 images on N machines from the measured time and
 peak memory per image. The wall: the bundled cement-block photo, resized.
 
-    make bench BENCH_ARGS="batch"            # --jobs 24 --rounds 5 (defaults)
+    make bench BENCH_ARGS="batch"            # --jobs 24 --rounds 9 (defaults)
 """
 
 from __future__ import annotations
@@ -69,15 +70,17 @@ def _timed(lines: list[str], cwd: Path, **kwargs) -> tuple[float, list[batch.Out
     return elapsed, outcomes
 
 
-def _on_cluster(lines: list[str], cwd: Path) -> float:
-    """The batch's wall time on a two-worker LocalCluster, started before the clock (a
-    cluster is already running when a batch is sent to it) and closed after it: an idle
-    cluster's processes (heartbeats, system monitors) would otherwise take CPU from the
-    local pools' runs, the two-worker one most (no core is left idle to absorb them)."""
+def _on_cluster(lines: list[str], warm_up: list[str], cwd: Path) -> float:
+    """The batch's wall time on a two-worker LocalCluster that has run ``warm_up`` before
+    the clock (a cluster is already running, and has loaded the methods and their kernels,
+    when a batch is sent to it), closed after it: an idle cluster's processes (heartbeats,
+    system monitors) would otherwise take CPU from the local pools' runs, the two-worker
+    one's most (no core is left idle to absorb them)."""
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
+        _timed(warm_up, cwd, scheduler=cluster.scheduler_address)
         return _timed(lines, cwd, scheduler=cluster.scheduler_address)[0]
 
 
@@ -135,7 +138,7 @@ def _same_bytes(cwd: Path, a: str, b: str, jobs: int) -> bool:
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="bench_batch")
     parser.add_argument("--jobs", type=int, default=24)
-    parser.add_argument("--rounds", type=int, default=5, help="rounds of the three runs")
+    parser.add_argument("--rounds", type=int, default=9, help="rounds of the three runs")
     args, _ = parser.parse_known_args(argv)
     load = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
@@ -143,13 +146,14 @@ def main(argv: list[str]) -> None:
         wall = cv2.resize(load_sample("cement_blocks"), SIZE, interpolation=cv2.INTER_AREA)
         save(cwd / "wall.png", np.clip(wall, 0, 1).astype(np.float32))
         (cwd / "alone").mkdir()
-        # Alone, in this process once warm (the first run loads the kernels).
+        # Alone, in this process once warm (the first run loads the kernels): every job, as
+        # a job's time depends on its seed (0.28-0.5 s), and the pools' medians are over all.
         batch.warm()
         alone = []
         home = os.getcwd()
         try:
             os.chdir(cwd)
-            for line in _lines("alone", 3):
+            for line in _lines("alone", args.jobs):
                 start = time.perf_counter()
                 patina_main([*shlex.split(line), "--quiet"])
                 alone.append(time.perf_counter() - start)
@@ -177,7 +181,9 @@ def main(argv: list[str]) -> None:
             for how, options in ways if r % 2 == 0 else ways[::-1]:
                 (cwd / f"{how}{r}").mkdir()
                 if options is None:
-                    times[how].append(_on_cluster(_lines(f"{how}{r}", args.jobs), cwd))
+                    (cwd / f"warm{r}").mkdir()
+                    times[how].append(_on_cluster(_lines(f"{how}{r}", args.jobs),
+                                                  _lines(f"warm{r}", 4), cwd))
                     continue
                 cpu = _children_cpu()
                 seconds, outcomes = _timed(_lines(f"{how}{r}", args.jobs), cwd, **options)
@@ -186,7 +192,7 @@ def main(argv: list[str]) -> None:
                 if (r, how) == (0, "one"):
                     one = outcomes  # RUSAGE_CHILDREN's peak is then its worker's
                     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
-        same = _same_bytes(cwd, "alone", "one0", 3) and all(
+        same = _same_bytes(cwd, "alone", "one0", args.jobs) and all(
             _same_bytes(cwd, "one0", f"{how}{r}", args.jobs)
             for how in times for r in range(args.rounds))
     overhead = [o.wall - o.seconds for o in one[1:]]
