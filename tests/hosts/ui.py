@@ -124,11 +124,17 @@ class Display:
             return np.asarray(shot.convert("RGB")).copy()
 
     def shows_photograph(self, window: str) -> bool:
-        """Whether ``window`` shows a photograph (a preview pane filled): it has more than
-        :data:`PHOTO_COLOURS` colours, where a dialog's widgets have a few hundred."""
+        """Whether dialog ``window`` shows a photograph below its fields (a preview pane
+        filled): it has more than :data:`PHOTO_COLOURS` colours, and its top third (the
+        fields) fewer, as drawn widgets have (a window not yet drawn shows what lies under
+        it, GIMP's canvas)."""
         x, y, w, h = self.geometry(window)
-        pixels = self.screenshot()[y:y + h, x:x + w].reshape(-1, 3)
-        return len(np.unique(pixels, axis=0)) > PHOTO_COLOURS
+        shot = self.screenshot()[y:y + h, x:x + w]
+
+        def colours(pixels):
+            return len(np.unique(pixels.reshape(-1, 3), axis=0))
+
+        return colours(shot[:h // 3]) < PHOTO_COLOURS < colours(shot)
 
     def settled(self, timeout: float = 60) -> np.ndarray:
         """A screenshot once two in a row are the same but for a few pixels (windows mapped
