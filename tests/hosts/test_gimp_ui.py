@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 from root import VENV_PYTHON, Root, build
-from ui import GIMP_LOG, gimp_ui, poll
+from ui import GIMP_LOG, gimp_ui, poll, proc_stat
 
 from patina import hosts
 
@@ -75,19 +75,14 @@ def _socket_of(root, pattern):
 
 def _parent(pid):
     """The parent process id of ``pid`` ("" once it has gone)."""
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            return next(line.split()[1] for line in f if line.startswith("PPid:"))
-    except FileNotFoundError:
-        return ""
+    fields = proc_stat(pid)
+    return "" if fields is None else fields[1]
 
 
 def _cpu_seconds(pid):
     """User + system CPU time of a process so far (0 once it has gone)."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-    except FileNotFoundError:
+    fields = proc_stat(pid)
+    if fields is None:
         return 0.0
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 

@@ -51,15 +51,24 @@ def _spawn(root: Root, log: str, *command: str) -> subprocess.Popen:
                                 stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
 
 
+def proc_stat(pid: int | str) -> list[str] | None:
+    """The fields of ``/proc/PID/stat`` after the command's name (state, ppid, pgrp, ...,
+    utime and stime at 11 and 12), or None once the process has gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
 def _group_alive(group: int) -> bool:
     """Whether a process of process group ``group`` runs: zombies do not count (the group's
     leader, once it has exited, stays a zombie until it is waited for, and ``killpg(group,
     0)`` still succeeds on it)."""
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        with contextlib.suppress(OSError):
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            if fields[0] != "Z" and int(fields[2]) == group:  # state, ppid, pgrp
-                return True
+    for entry in Path("/proc").glob("[0-9]*"):
+        fields = proc_stat(entry.name)
+        if fields is not None and fields[0] != "Z" and int(fields[2]) == group:
+            return True
     return False
 
 
