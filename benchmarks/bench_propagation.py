@@ -765,9 +765,10 @@ def speed() -> None:
     prop = Propagator(image)
     (_, t_default), _, c_default = _cpu_timed(_profiled_fit_predict, prop, strokes, phases,
                                               cpu=cpu)
-    prop.fusion = _NO_FUSION
-    _, t_alone, c_alone = _cpu_timed(prop.predict)
-    prop.fusion = FusionOptions()
+    # Alone, a propagator of its own: the default's learning shares the machine with the
+    # encoder's pass (propagation.background), which the thesis's pipeline does not run.
+    alone = Propagator(image, fusion=_NO_FUSION)
+    _, t_alone, c_alone = _cpu_timed(lambda: alone.fit(strokes).predict())
     colour = _colour_model_cost(prop)
     prop.predict()  # the fusion an update starts from is the default one
     # The update, a third of a second, is timed five times from the same state (a copy each
@@ -787,9 +788,7 @@ def speed() -> None:
              c_default - cpu[again][0]],
             *[[f"  of which {k}", v[0], cpu[k][0]] for k, v in phases.items()],
             *[[k, *v] for k, v in colour.items()],
-            ["DeepProp alone (Eq. 6.15 post-process instead of fusion)",
-             t_default - phases["fusion"][0] + t_alone - phases[again][0],
-             c_default - cpu["fusion"][0] + c_alone - 2 * cpu[again][0]],
+            ["DeepProp alone (Eq. 6.15 post-process instead of fusion)", t_alone, c_alone],
             [f"Propagator.update after one added stroke (+ estimate, fusion; median of "
              f"{_UPDATE_RUNS})", t_up, c_up - up_cpu[again][0]],
             *[[f"  of which {k}", v[0], up_cpu[k][0]] for k, v in up_phases.items()],

@@ -545,8 +545,20 @@ def predict(embedding: Embedding, points: np.ndarray, positive: np.ndarray,
     if positive.shape != (len(points),):
         raise InputError("positive", f"{len(points)} flags", positive.shape)
     e = embedding
-    model = load(e.features.device)
+    low = _low_res(e, points, positive, mask_input)
+    with torch.inference_mode(), one_thread(e.features.device):
+        # SAM's postprocess_masks: to the padded input's size, crop the padding, to the image's.
+        up = F.interpolate(low, (e.size, e.size), mode="bilinear", align_corners=False)
+        up = F.interpolate(up[..., : e.resized[0], : e.resized[1]], e.shape, mode="bilinear",
+                           align_corners=False)
+    return up[0, 0].float().cpu().numpy(), low
+
+
+def _low_res(e: Embedding, points: np.ndarray, positive: np.ndarray,
+             mask_input: torch.Tensor | None) -> torch.Tensor:
+    """:func:`predict`'s low-resolution logits, (1, 1, S / 4, S / 4)."""
     device = e.features.device
+    model = load(device)
     h, w = e.shape
     scaled = points * np.array([e.resized[1] / w, e.resized[0] / h])
     grid = tuple(e.features.shape[2:])
@@ -554,12 +566,14 @@ def predict(embedding: Embedding, points: np.ndarray, positive: np.ndarray,
         coords = torch.as_tensor(scaled, dtype=torch.float32, device=device)[None]
         kinds = torch.as_tensor(positive.astype(np.int64), device=device)[None]
         sparse, dense = model.prompt_encoder(coords, kinds, e.size, mask_input, grid)
-        low = model.mask_decoder(e.features, model.prompt_encoder.dense(*grid), sparse, dense)
-        # SAM's postprocess_masks: to the padded input's size, crop the padding, to the image's.
-        up = F.interpolate(low, (e.size, e.size), mode="bilinear", align_corners=False)
-        up = F.interpolate(up[..., : e.resized[0], : e.resized[1]], (h, w), mode="bilinear",
-                           align_corners=False)
-    return up[0, 0].float().cpu().numpy(), low
+        return model.mask_decoder(e.features, _dense_encoding(str(device), grid), sparse, dense)
+
+
+@functools.lru_cache(maxsize=8)
+def _dense_encoding(device: str, grid: tuple[int, int]) -> torch.Tensor:
+    """The prompt encoder's encoding of the embedding's grid (the same for every prompt)."""
+    with torch.inference_mode():
+        return _load(device).prompt_encoder.dense(*grid)
 
 
 def stroke_points(strokes: np.ndarray, label: int, count: int = 10) -> np.ndarray:
@@ -604,6 +618,6 @@ def prompted_logits(embedding: Embedding, strokes: np.ndarray, label: int,
                                                        for k in others]
     points = np.concatenate(groups)
     positive = np.arange(len(points)) < len(groups[0])
-    _, low = predict(embedding, points, positive)
+    low = _low_res(embedding, points, positive, None)  # only its logits are wanted
     logits, _ = predict(embedding, points, positive, mask_input=low)
     return logits

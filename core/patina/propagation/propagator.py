@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import cv2
@@ -23,6 +25,7 @@ from ..validate import (
     split_alpha,
 )
 from . import mobile_sam
+from .background import Background
 from .colour_model import Palette, fuse_with_colour
 from .connectivity import connect_to_strokes
 from .encoder import background_label, encoder_maps, pool, resolve_encoder
@@ -203,7 +206,9 @@ class Propagator:
         # The encoder in use ("mobile_sam" or None): fusion.encoder resolved for this image.
         self.encoder = resolve_encoder(self.fusion.encoder, self.image.shape[:2])
         self._embedding = None
+        self._encoding: Background | None = None  # the encoder's pass while it runs
         self._encoded: tuple | None = None  # (strokes, background, maps) of the last prompt
+        self._prompting: tuple | None = None  # (strokes, background, Background) of the next
         self.scribbles: Scribbles | None = None
         self.net: DeepPropNet | None = None
         self._net_colors = np.zeros((0, 3), np.float32)
@@ -300,30 +305,80 @@ class Propagator:
             self._encode(None)
         return self._embedding
 
-    def _encode(self, progress: Progress) -> None:
-        """The encoder's pass on this image (seconds on a CPU: reported as it goes)."""
+    @property
+    def _encoded_fusion(self) -> bool:
+        """Whether predict() fuses with the encoder's masks."""
+        return self.fusion.refine and self.encoder is not None and self.fusion.encoder_weight > 0
+
+    def _start_encoding(self) -> None:
+        """The encoder's pass on a thread of its own (:mod:`.background`) while the network
+        learns, which it does not need: started when the first strokes arrive."""
+        if self._encoded_fusion and self._embedding is None and self._encoding is None:
+            self._encoding = self._encoder_pass()
+
+    @contextmanager
+    def _cancelling(self) -> Iterator[None]:
+        """A call that fails (:class:`patina.Cancelled`, an error) cancels the work started
+        beside it: a cancelled Segment leaves no encoder running."""
+        try:
+            yield
+        except BaseException:
+            for work in (self._encoding, self._prompting and self._prompting[2]):
+                if work is not None:
+                    work.cancel()
+            self._encoding = self._prompting = None
+            raise
+
+    def _encoder_pass(self) -> Background:
         rgb = self.image if self.image.shape[2] == 3 else np.repeat(self.image, 3, axis=2)
-        self._embedding = mobile_sam.encode(rgb, self.device, self.fusion.encoder_size,
-                                            progress)
+        return Background(mobile_sam.encode, rgb, self.device, self.fusion.encoder_size)
+
+    def _encode(self, progress: Progress) -> None:
+        """The encoder's pass on this image, :meth:`_start_encoding`'s or one started now
+        (seconds on a CPU: reported as it goes, and cancelled with the caller)."""
+        encoding, self._encoding = self._encoding or self._encoder_pass(), None
+        self._embedding = encoding.result(progress)
 
     @embedding.setter
     def embedding(self, value: mobile_sam.Embedding) -> None:
         if not isinstance(value, mobile_sam.Embedding) or value.shape != self.shape:
             raise InputError("embedding", f"a mobile_sam.Embedding of an image of shape "
                              f"{self.shape}", value)
+        if self._encoding is not None:
+            self._encoding.cancel()
+            self._encoding = None
         self._embedding = value
-        self._encoded = None
+        self._encoded = self._prompting = None
 
     def encoder_maps(self, z: np.ndarray) -> np.ndarray:
         """The encoder's maps from the current strokes, the background as ``z``'s border
         gives it (:mod:`.encoder`; prompted once per stroke set)."""
         strokes = self.scribbles.labels
         background = background_label(z)
-        last = self._encoded
+        last, early, self._prompting = self._encoded, self._prompting, None
         if last is None or last[1] != background or not np.array_equal(last[0], strokes):
-            self._encoded = (strokes.copy(), background,
-                             encoder_maps(self.embedding, strokes, z.shape[2], background))
+            if early is not None and early[1] == background and np.array_equal(early[0],
+                                                                                  strokes):
+                self._encoded = (early[0], background, early[2].result())
+            else:
+                self._encoded = (strokes.copy(), background,
+                                 encoder_maps(self.embedding, strokes, z.shape[2], background))
         return self._encoded[2]
+
+    def _start_prompts(self) -> None:
+        """An update's prompted maps on a thread of its own while the network relearns
+        (:mod:`.background`; two decoder passes per label, 0.17 s at 620 x 413 on one
+        core). They depend on the strokes and on the background label, which the network
+        gives after its learning: prompted here with the last one's, which an update
+        seldom changes (:meth:`encoder_maps` prompts again when it did)."""
+        if not self._encoded_fusion or self._embedding is None or self._encoded is None:
+            return
+        strokes, k, background = self.scribbles.labels.copy(), self.scribbles.n_labels, \
+            self._encoded[1]
+        if background < k and not np.array_equal(self._encoded[0], strokes):
+            embedding = self._embedding
+            self._prompting = (strokes, background, Background(
+                lambda progress: encoder_maps(embedding, strokes, k, background)))
 
     def _fuse(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Graph-cut labels from the maps (:mod:`.graphcut`), made soft masks at full size."""
@@ -332,7 +387,7 @@ class Propagator:
         made_with = (options.smoothness, options.colour_iterations, options.grabcut_iterations,
                      options.network_weight, self.encoder, options.encoder_weight)
         # The encoder's masks join the data term and give GrabCut's start its labels.
-        encoded = self.encoder is not None and options.encoder_weight > 0
+        encoded = self._encoded_fusion
         if encoded:
             if self._embedding is None:  # the first fusion on this image pays the pass
                 self._encode(subrange(progress, 0.0, 0.5))
@@ -392,7 +447,8 @@ class Propagator:
         self._generators()
         self.net = None
         self._fusion = None
-        self._train(scribbles, [None] * scribbles.n_labels, progress)
+        with self._cancelling():
+            self._train(scribbles, [None] * scribbles.n_labels, progress)
         return self
 
     def update(self, scribbles: object, progress: Progress = None) -> Propagator:
@@ -426,7 +482,8 @@ class Propagator:
         previous = self.scribbles.colors
         if _matching(scribbles.colors, previous) != list(range(len(previous))):
             self._fusion = None  # labels renumbered: the last fusion's are not these
-        self._train(scribbles, keep, progress)
+        with self._cancelling():
+            self._train(scribbles, keep, progress)
         return self
 
     def _train(self, scribbles: Scribbles, keep: list[int | None], progress: Progress) -> None:
@@ -439,6 +496,8 @@ class Propagator:
         if k == 1:  # one label: nothing to learn, every pixel takes it
             report(progress, 1.0, "one label")
             return
+        self._start_encoding()
+        self._start_prompts()
         if self.method in ("ip", "scm"):  # fitted to all stroke pixels (centres drawn from them)
             index = np.flatnonzero(scribbles.labels.ravel() >= 0)
             targets = scribbles.labels.ravel()[index]
@@ -547,18 +606,19 @@ class Propagator:
         Segmentation
         """
         check_progress(progress)
-        z = self.estimate(subrange(progress, 0.0, 0.4))
-        k = z.shape[2]
-        if self.fusion.refine and k > 1:
-            z = self._fuse(z, subrange(progress, 0.4, 0.9))
-        elif self.smoothing.postprocess and k > 1:
-            # Eq. 6.15's z_i on the stroke pixels is the stroke's own label (the thesis
-            # leaves z there to the estimate, whose superpixel can be another label's
-            # when a thin stroke crosses it off its centre).
-            strokes = self.scribbles.labels
-            z = z.copy()
-            z[strokes >= 0] = np.eye(k, dtype=z.dtype)[strokes[strokes >= 0]]
-            z = self._smooth(z, subrange(progress, 0.4, 1.0))
+        with self._cancelling():
+            z = self.estimate(subrange(progress, 0.0, 0.4))
+            k = z.shape[2]
+            if self.fusion.refine and k > 1:
+                z = self._fuse(z, subrange(progress, 0.4, 0.9))
+            elif self.smoothing.postprocess and k > 1:
+                # Eq. 6.15's z_i on the stroke pixels is the stroke's own label (the thesis
+                # leaves z there to the estimate, whose superpixel can be another label's
+                # when a thin stroke crosses it off its centre).
+                strokes = self.scribbles.labels
+                z = z.copy()
+                z[strokes >= 0] = np.eye(k, dtype=z.dtype)[strokes[strokes >= 0]]
+                z = self._smooth(z, subrange(progress, 0.4, 1.0))
         report(progress, 1.0, "done")
         return Segmentation(z.astype(np.float32), _most_probable(z),
                             self.scribbles.colors.copy(),
