@@ -28,10 +28,10 @@
   foreground's positive and the background's negative, ``multimask_output=False``, then
   a second prediction with the first one's low-resolution logits as ``mask_input``.
   The default uses the same encoder (its masks in the fusion, :mod:`patina.propagation.
-  encoder`), its pass counted in its time; the default without the encoder
-  (``FusionOptions(encoder="none")``, what an install without the weights gets) and
-  the encoder's ablation rows are fusions of the same fit. Per-image gaps are to the better of
-  cv2.grabCut and MobileSAM.
+  encoder`), its own pass (run beside its learning) counted in its time; the default
+  without the encoder (``FusionOptions(encoder="none")``, what an install without the
+  weights gets) and the encoder's ablation rows are fusions of the same fit. Per-image
+  gaps are to the better of cv2.grabCut and MobileSAM.
 - corrections: the updates of the quality case whose added stroke contradicts the
   network (``Propagator.trained == "correction"``), over ``--seeds`` seeds, against a
   fresh fit on the same strokes (what starting over gives): F1, agreement, time.
@@ -277,13 +277,13 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
             times[sam].append(t_enc + t_prompt)
             phases.setdefault("MobileSAM prompt (2 predicts)", []).append(t_prompt)
         if deepprop:
+            # A fresh segment: its own encoder pass, beside its learning (not the peer's,
+            # which is timed alone).
             prop = Propagator(image)
-            if prop.encoder:
-                prop.embedding = emb  # the peer's pass (the same encoder at the same size)
             seg, t_default = _profiled_fit_predict(prop, strokes, phases)
             if default in scores:
                 scores[default].append(_f1(seg.labels == 0, trimap))
-                times[default].append(t_default + (t_enc if prop.encoder else 0.0))
+                times[default].append(t_default)
             for label, (weight, from_maps, colour_start) in variants.items():
                 if label in scores:
                     z = prop.estimate()

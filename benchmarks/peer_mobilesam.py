@@ -56,5 +56,5 @@ def segment(emb: mobile_sam.Embedding, labels: np.ndarray, foreground: int = 0
             ) -> tuple[np.ndarray, float]:
     """The foreground mask from the strokes (the module's prompt), and its seconds."""
     start = time.perf_counter()
-    logits = mobile_sam.prompted_logits(emb, labels, foreground)
+    logits, _ = mobile_sam.prompted_logits(emb, labels, foreground)
     return logits > 0, time.perf_counter() - start

@@ -74,7 +74,7 @@ def test_points_segment_a_disk(size):
     strokes = np.full(disk.shape, -1)
     strokes[44:52, 40:46] = 0
     strokes[5:8, 5:90] = 1
-    mask = mobile_sam.prompted_logits(emb, strokes, 0) > 0
+    mask = mobile_sam.prompted_logits(emb, strokes, 0)[0] > 0
     iou = np.sum(mask & disk) / np.sum(mask | disk)
     assert iou > 0.9
 
@@ -90,12 +90,27 @@ def test_encoder_maps_with_three_labels_sum_to_one_and_follow_the_strokes():
     strokes[75:85, 78:82] = 1
     strokes[5:8, 5:90] = 2
     emb = mobile_sam.encode(image)
-    maps = encoder_maps(emb, strokes, 3, background=2)
+    maps, lows = encoder_maps(emb, strokes, 3, background=2)
     assert maps.shape == (96, 96, 3)
     np.testing.assert_allclose(maps.sum(axis=2), 1, atol=1e-5)
     labels = maps.argmax(axis=2)
     assert np.mean(labels[disk] == 0) > 0.9 and np.mean(labels[square] == 1) > 0.9
     assert np.mean(labels[~disk & ~square] == 2) > 0.95
+    assert sorted(lows) == [0, 1] and all(low.shape == (1, 1, 256, 256) for low in lows.values())
+    # An edit of the strokes goes on from each label's last logits: one decoder pass per
+    # label instead of two, and the maps still follow the strokes.
+    passes = []
+    hook = mobile_sam.load().mask_decoder.register_forward_hook(lambda *a: passes.append(1))
+    try:
+        strokes[60:63, 70:90] = 1
+        edited, _ = encoder_maps(emb, strokes, 3, background=2, previous=lows)
+        assert len(passes) == 2
+        encoder_maps(emb, strokes, 3, background=2)
+        assert len(passes) == 6
+    finally:
+        hook.remove()
+    labels = edited.argmax(axis=2)
+    assert np.mean(labels[disk] == 0) > 0.9 and np.mean(labels[square] == 1) > 0.9
     # Pooled with flat network maps, the encoder decides; with weight 0 the network does.
     flat = np.full_like(maps, 1 / 3)
     np.testing.assert_allclose(pool(flat, maps, 1.0), maps, atol=3e-4)  # both floored at 1e-4
@@ -149,8 +164,8 @@ def test_the_gpu_gives_the_cpus_labels():
     strokes = np.full(disk.shape, -1)
     strokes[44:52, 40:46] = 0
     strokes[5:8, 5:90] = 1
-    on_cpu = mobile_sam.prompted_logits(mobile_sam.encode(image, "cpu"), strokes, 0) > 0
-    on_gpu = mobile_sam.prompted_logits(mobile_sam.encode(image, "cuda"), strokes, 0) > 0
+    on_cpu = mobile_sam.prompted_logits(mobile_sam.encode(image, "cpu"), strokes, 0)[0] > 0
+    on_gpu = mobile_sam.prompted_logits(mobile_sam.encode(image, "cuda"), strokes, 0)[0] > 0
     assert np.mean(on_cpu == on_gpu) > 0.999
     scribbles = Scribbles(strokes.astype(np.int32), np.eye(2, 3, dtype=np.float32))
     cpu = patina.segment(image, scribbles, device="cpu").labels

@@ -209,7 +209,7 @@ def _mobile_sam(propagator, scribbles) -> np.ndarray | None:
 
     if propagator.embedding is None:
         return None
-    maps = encoder_maps(propagator.embedding, scribbles.labels, scribbles.n_labels, 0)
+    maps, _ = encoder_maps(propagator.embedding, scribbles.labels, scribbles.n_labels, 0)
     return np.argmax(maps, axis=2)
 
 

@@ -17,6 +17,7 @@ the colour models' cuts and their network term.
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from ..errors import InputError
 from . import mobile_sam
@@ -54,15 +55,24 @@ def resolve_encoder(encoder: str, shape: tuple[int, int]) -> str | None:
 
 
 def encoder_maps(embedding: mobile_sam.Embedding, strokes: np.ndarray, k: int,
-                 background: int) -> np.ndarray:
-    """(H, W, K) float32 label probabilities from MobileSAM prompted by the strokes."""
+                 background: int, previous: dict[int, torch.Tensor] | None = None
+                 ) -> tuple[np.ndarray, dict[int, torch.Tensor]]:
+    """(H, W, K) float32 label probabilities from MobileSAM prompted by the strokes, and
+    each prompted label's low-resolution logits.
+
+    ``previous``: those of the same labels before an edit of the strokes, from which each
+    label's prompt goes on (:func:`.mobile_sam.prompted_logits`).
+    """
+    previous = previous or {}
     logits = np.zeros((*embedding.shape, k), np.float32)
+    lows = {}
     for label in range(k):
         if label != background:
-            logits[:, :, label] = mobile_sam.prompted_logits(embedding, strokes, label)
+            logits[:, :, label], lows[label] = mobile_sam.prompted_logits(
+                embedding, strokes, label, previous=previous.get(label))
     logits -= logits.max(axis=2, keepdims=True)
     maps = np.exp(logits)
-    return maps / maps.sum(axis=2, keepdims=True)
+    return maps / maps.sum(axis=2, keepdims=True), lows
 
 
 def pool(network: np.ndarray, encoder: np.ndarray, weight: float) -> np.ndarray:

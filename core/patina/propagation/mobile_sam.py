@@ -597,17 +597,28 @@ def stroke_points(strokes: np.ndarray, label: int, count: int = 10) -> np.ndarra
 
 
 def prompted_logits(embedding: Embedding, strokes: np.ndarray, label: int,
-                    count: int = 10) -> np.ndarray:
+                    count: int = 10, previous: torch.Tensor | None = None
+                    ) -> tuple[np.ndarray, torch.Tensor]:
     """A mask's logits for ``label`` against the other labels, from their strokes.
 
     ``count`` points of each label (:func:`stroke_points`), ``label``'s positive and the
     others' negative; ``multimask_output=False``; then a second prediction with the same
     points and the first one's low-resolution logits as ``mask_input``.
 
+    Parameters
+    ----------
+    previous : (1, 1, S / 4, S / 4) tensor, optional
+        The low-resolution logits of this label's prompt before the strokes were edited:
+        then one prediction, with the edited strokes' points and these as ``mask_input``,
+        as SAM's interactive loop refines its last mask click by click (half the time of
+        the two predictions, the most of an update's time).
+
     Returns
     -------
-    (H, W) float32 ndarray
-        The second prediction's logits at the image's size.
+    logits : (H, W) float32 ndarray
+        The last prediction's logits at the image's size.
+    low : (1, 1, S / 4, S / 4) tensor
+        Its low-resolution logits (a next edit's ``previous``).
     """
     strokes = np.asarray(strokes)
     if strokes.shape != embedding.shape:
@@ -618,6 +629,6 @@ def prompted_logits(embedding: Embedding, strokes: np.ndarray, label: int,
                                                        for k in others]
     points = np.concatenate(groups)
     positive = np.arange(len(points)) < len(groups[0])
-    low = _low_res(embedding, points, positive, None)  # only its logits are wanted
-    logits, _ = predict(embedding, points, positive, mask_input=low)
-    return logits
+    if previous is None:
+        previous = _low_res(embedding, points, positive, None)  # only its logits are wanted
+    return predict(embedding, points, positive, mask_input=previous)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import functools
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -207,7 +207,9 @@ class Propagator:
         self.encoder = resolve_encoder(self.fusion.encoder, self.image.shape[:2])
         self._embedding = None
         self._encoding: Background | None = None  # the encoder's pass while it runs
-        self._encoded: tuple | None = None  # (strokes, background, maps) of the last prompt
+        # (strokes, background, maps, each label's low-resolution logits, stroke colours) of
+        # the last prompt
+        self._encoded: tuple | None = None
         self._prompting: tuple | None = None  # (strokes, background, Background) of the next
         self.scribbles: Scribbles | None = None
         self.net: DeepPropNet | None = None
@@ -359,26 +361,40 @@ class Propagator:
         if last is None or last[1] != background or not np.array_equal(last[0], strokes):
             if early is not None and early[1] == background and np.array_equal(early[0],
                                                                                   strokes):
-                self._encoded = (early[0], background, early[2].result())
+                self._encoded = early[2].result()
             else:
-                self._encoded = (strokes.copy(), background,
-                                 encoder_maps(self.embedding, strokes, z.shape[2], background))
+                self._encoded = self._prompts(background)()
         return self._encoded[2]
+
+    def _prompts(self, background: int) -> Callable[..., tuple]:
+        """The encoder's prompting of the current strokes against ``background``: a
+        function (of a ``progress`` it ignores: 0.1-0.2 s) that gives what ``_encoded``
+        keeps. An edit of the same labels goes on from their last prompts' logits (one
+        decoder pass per label instead of two, :func:`.mobile_sam.prompted_logits`)."""
+        strokes, colors = self.scribbles.labels.copy(), self.scribbles.colors.copy()
+        last, embedding = self._encoded, self.embedding
+        same = (last is not None and last[1] == background and len(last[4]) == len(colors)
+                and _matching(colors, last[4]) == list(range(len(colors))))
+        previous = last[3] if same else None
+
+        def prompt(progress: Progress = None) -> tuple:
+            maps, lows = encoder_maps(embedding, strokes, len(colors), background, previous)
+            return strokes, background, maps, lows, colors
+
+        return prompt
 
     def _start_prompts(self) -> None:
         """An update's prompted maps on a thread of its own while the network relearns
-        (:mod:`.background`; two decoder passes per label, 0.17 s at 620 x 413 on one
-        core). They depend on the strokes and on the background label, which the network
+        (:mod:`.background`; a decoder pass per label, 0.1 s at 620 x 413 on one core).
+        They depend on the strokes and on the background label, which the network
         gives after its learning: prompted here with the last one's, which an update
         seldom changes (:meth:`encoder_maps` prompts again when it did)."""
         if not self._encoded_fusion or self._embedding is None or self._encoded is None:
             return
-        strokes, k, background = self.scribbles.labels.copy(), self.scribbles.n_labels, \
-            self._encoded[1]
-        if background < k and not np.array_equal(self._encoded[0], strokes):
-            embedding = self._embedding
-            self._prompting = (strokes, background, Background(
-                lambda progress: encoder_maps(embedding, strokes, k, background)))
+        strokes, background = self.scribbles.labels, self._encoded[1]
+        if background < self.scribbles.n_labels and not np.array_equal(self._encoded[0],
+                                                                        strokes):
+            self._prompting = (strokes.copy(), background, Background(self._prompts(background)))
 
     def _fuse(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Graph-cut labels from the maps (:mod:`.graphcut`), made soft masks at full size."""
@@ -447,6 +463,7 @@ class Propagator:
         self._generators()
         self.net = None
         self._fusion = None
+        self._encoded = None  # prompted afresh too, not from an earlier stroke set's logits
         with self._cancelling():
             self._train(scribbles, [None] * scribbles.n_labels, progress)
         return self
