@@ -14,6 +14,7 @@ from patina.propagation.learning import (
     Adam,
     LearningOptions,
     cross_entropy,
+    learn,
     subsample,
     update_sample,
 )
@@ -269,3 +270,24 @@ def test_label_sums_and_most_probable_labels_are_numpys(k):
     np.testing.assert_array_equal(_label_sum(values), values.sum(axis=2))
     np.testing.assert_array_equal(_label_sum(values.reshape(-1, k)),
                                   values.reshape(-1, k).sum(axis=1))
+
+
+@pytest.mark.parametrize(("pixels", "labels", "batch", "steps"), [
+    (1024, 2, 32, 100), (2048, 2, 32, 100), (256, 2, 32, 25), (256, 3, 32, 38),
+    (40, 2, 32, 4), (40, 2, 8, 5)])
+def test_learning_steps_in_proportion_to_the_training_pixels(monkeypatch, pixels, labels,
+                                                             batch, steps):
+    # Stopping rule off (epsilon 0, patience past the cap): the step budget alone ends each
+    # stage. It is 100 for |Omega'| = max_samples (1,024), times K / 2, and its share below
+    # that, one epoch at least (40 pixels in mini-batches of 8: 5 steps, not 4).
+    made = []
+    monkeypatch.setattr(Adam, "step", lambda self: made.append(1))
+    rng = np.random.default_rng(0)
+    image = rng.random((48, 48, 3), dtype=np.float32)
+    net = DeepPropNet(3, labels, torch.Generator().manual_seed(0))
+    options = LearningOptions(epsilon=0.0, patience=1000, max_epochs=1000, batch_size=batch)
+    count = min(pixels, options.max_samples)
+    index = np.sort(rng.choice(48 * 48, size=count, replace=False))
+    epochs = learn(net, FeatureImage(image, torch.device("cpu")), index,
+                   np.arange(count) % labels, options, torch.Generator().manual_seed(0))
+    assert len(epochs) == 2 and len(made) == 2 * steps

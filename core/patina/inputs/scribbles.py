@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..errors import InputError
@@ -107,8 +108,6 @@ def _cluster_strokes(
     within ``tolerance`` (max channel difference) of a label colour takes
     the nearest one, the rest are dropped.
     """
-    from scipy import ndimage
-
     h, w = stroke.shape
     if not stroke.any():
         raise InputError(name, "at least one stroke pixel", "an empty stroke layer")
@@ -121,7 +120,7 @@ def _cluster_strokes(
         for dx in (-1, 0, 1):
             core &= padded[1 + dy: 1 + dy + h, 1 + dx: 1 + dx + w] == key
     # A stroke thinner than 3 px has no such pixel: all its pixels are candidates.
-    strokes, _ = ndimage.label(stroke, structure=np.ones((3, 3), bool))
+    _, strokes = cv2.connectedComponents(stroke.astype(np.uint8), connectivity=8)
     with_core = np.unique(strokes[core])
     core |= stroke & ~np.isin(strokes, with_core)
     flat_keys = key[core]
@@ -129,8 +128,7 @@ def _cluster_strokes(
     uniq, first = np.unique(flat_keys, return_index=True)
     order = np.argsort(flat_index[first], kind="stable")
     candidates = np.stack([(uniq >> 16) & 255, (uniq >> 8) & 255, uniq & 255], 1)[order] / 255.0
-    counts = ndimage.sum_labels(np.ones_like(flat_keys), np.searchsorted(uniq, flat_keys),
-                                np.arange(len(uniq)))[order]
+    counts = np.bincount(np.searchsorted(uniq, flat_keys), minlength=len(uniq))[order]
     # Group colours, most frequent first, so the dominant colour of a stroke is its label
     # colour; a colour joins the first group whose colour it is within tolerance of.
     centers: list[np.ndarray] = []

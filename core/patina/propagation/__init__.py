@@ -12,7 +12,8 @@
   (added), :mod:`.mobile_sam` the encoder (MobileSAM in plain torch, packaged weights).
 - :mod:`.instant`: Instant Propagation (Li et al. 2010), a baseline.
 - :mod:`.sparse_control`: the Sparse Control Model (Xu et al. 2013), the other baseline.
-- :mod:`.propagator`: :class:`Propagator`, the interactive fit/update/predict loop.
+- :mod:`.propagator`: :class:`Propagator`, the interactive fit/update/predict loop, with
+  :mod:`.background` (the encoder's pass and prompts run beside the network's learning).
 - :mod:`.options`: its options, one frozen dataclass per step (:class:`EstimationOptions`,
   :class:`SmoothingOptions`, :class:`FusionOptions`; Algorithm 2's :class:`LearningOptions`).
 - :mod:`.applications`: :func:`segment`, :func:`colorize`, :func:`recolor`, :func:`tone`.

@@ -65,10 +65,11 @@ class LearningOptions:
     max_epochs : int
         Cap on epochs per stage, for when the stopping rule is slow to fire.
     max_steps : int
-        Budget cap on mini-batch steps per stage for two labels, scaled by K / 2
-        for K labels: the stopping rule counts epochs, whose cost grows with
-        |Omega'|, and this keeps learning within interactive time on a CPU.
-        Not in the thesis.
+        Budget cap on mini-batch steps per stage for two labels and |Omega'| =
+        ``max_samples``, scaled by K / 2 for K labels and, in a fit, by |Omega'| /
+        ``max_samples`` below it (at least one epoch): the stopping rule counts epochs,
+        whose cost grows with |Omega'|, and this keeps learning within interactive time on
+        a CPU, in proportion to the strokes. Not in the thesis.
     update_steps : int
         The same cap for an update's learning of the combiner and the LE
         (``update="head"``), which starts from the learned parameters. On the 50
@@ -242,21 +243,23 @@ class Adam:
 def _stage(net: DeepPropNet, params: list[torch.nn.Parameter],
            forward: Callable[[torch.Tensor], torch.Tensor], targets: torch.Tensor,
            options: LearningOptions, generator: torch.Generator, progress: Progress,
-           what: str, max_steps: int | None = None) -> int:
+           what: str, max_steps: int | None = None, share: float = 1.0) -> int:
     """One while-loop of Algorithm 2 (lines 3-9 or 10-16); returns the epochs run.
 
     ``forward`` maps a batch of rows of Omega' (a tensor of indices) to logits;
     ``what`` is the progress message (the stage in a user's words), reported with
     the fraction of the step budget after every few mini-batches, so that a stage
     that stops early by the rule jumps to its end but never stalls;
-    ``max_steps`` replaces ``options.max_steps``.
+    ``max_steps`` replaces ``options.max_steps``; ``share`` scales it (to one epoch at
+    least, the cap at most).
     """
     optimizer = Adam(params, options.learning_rate)
     count = len(targets)
     best = float("inf")
     stale = 0
     steps = 0
-    budget = round((max_steps or options.max_steps) * max(1.0, net.n_labels / 2))
+    cap = round((max_steps or options.max_steps) * max(1.0, net.n_labels / 2))
+    budget = max(round(cap * share), min(cap, -(-count // options.batch_size)))
     # Algorithm 2 prints "E - preE > gamma |Omega'|" with preE = 0, which would
     # stop after the first epoch; the text says the rule aborts when the error no
     # longer converges. With mini-batch Adam the epoch error is noisy, so "no
@@ -312,6 +315,11 @@ def learn(net: DeepPropNet, features: FeatureImage, index: np.ndarray, targets: 
     patches = features.patches(index)
     coords = features.coords(index)
     labels = torch.as_tensor(targets, device=patches.device)
+    # The step cap is for |Omega'| = max_samples; a smaller Omega' gets its share of it, so
+    # a small stroke set is visited as often as a large one: the 538 stroke pixels of a
+    # 128 x 96 image took 270 steps, 2.5 s of the CLI's run, under the cap of 1,024's.
+    # (An update's head, whose steps cost little, keeps its whole cap.)
+    share = min(1.0, len(targets) / options.max_samples)
 
     def whole(batch: torch.Tensor) -> torch.Tensor:
         return net.logits(patches[batch], coords[batch])
@@ -320,16 +328,17 @@ def learn(net: DeepPropNet, features: FeatureImage, index: np.ndarray, targets: 
     with one_thread(patches.device):
         if warm or options.schedule == "joint":
             epochs = [_stage(net, list(net.parameters()), whole, labels, options, generator,
-                             progress, "learning the strokes' looks and places")]
+                             progress, "learning the strokes' looks and places", share=share)]
         else:
             first = [*net.vfe.parameters(), *net.fc_v.parameters(), *net.le.parameters()]
             epochs = [_stage(net, first, lambda batch: net.logits(patches[batch], None),
                              labels, options, generator, subrange(progress, 0.0, 0.5),
-                             "learning the strokes' looks (step 1 of 2)")]
+                             "learning the strokes' looks (step 1 of 2)", share=share)]
             # Stage 2: theta_s and theta_cs were drawn at construction and are still untouched.
             epochs.append(_stage(net, list(net.parameters()), whole, labels, options,
                                  generator, subrange(progress, 0.5, 1.0),
-                                 "learning the strokes' looks and places (step 2 of 2)"))
+                                 "learning the strokes' looks and places (step 2 of 2)",
+                                 share=share))
     net.eval()
     return epochs
 

@@ -6,6 +6,7 @@ import functools
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -32,12 +33,14 @@ from .encoder import background_label, encoder_maps, pool, resolve_encoder
 from .estimate import estimate, network_estimator, superpixel_centres, superpixels
 from .features import FeatureCache, FeatureImage
 from .graphcut import Fusion, PixelGraph, fuse_labels, soft_masks
-from .instant import InstantPropagation
 from .learning import LearningOptions, learn, learn_head, subsample, update_sample
 from .network import PATCH, DeepPropNet, one_thread
 from .options import EstimationOptions, FusionOptions, SmoothingOptions
-from .postprocess import Smoother
-from .sparse_control import SparseControlModel
+
+if TYPE_CHECKING:
+    from .instant import InstantPropagation
+    from .postprocess import Smoother
+    from .sparse_control import SparseControlModel
 
 __all__ = ["METHODS", "Propagator", "Segmentation", "as_scribbles"]
 
@@ -256,6 +259,8 @@ class Propagator:
     def smoother(self) -> Smoother:
         """The post-processing system for this image (built once)."""
         if self._smoother is None:
+            from .postprocess import Smoother  # scipy.sparse.linalg: 0.3 s of a CLI start
+
             self._smoother = Smoother(self.image, self.smoothing.lam)
         return self._smoother
 
@@ -519,6 +524,10 @@ class Propagator:
             index = np.flatnonzero(scribbles.labels.ravel() >= 0)
             targets = scribbles.labels.ravel()[index]
             weights = (self.estimation.sigma_c, self.estimation.sigma_s)
+            # The baselines' scipy.optimize: 0.3-0.5 s of every CLI start, for them only.
+            from .instant import InstantPropagation
+            from .sparse_control import SparseControlModel
+
             if self.method == "ip":
                 self.model = InstantPropagation(self.image, *weights).fit(
                     index, targets, k, self._rng)

@@ -111,7 +111,8 @@ LEARNING = Spec("learning", "Algorithm 2's learning (`patina.propagation.Learnin
         Parameter("max_epochs", "int", 30, 1, None, label="Epochs",
                   help="Cap on epochs per stage."),
         Parameter("max_steps", "int", 100, 1, None, label="Steps",
-                  help="Cap on mini-batch steps per stage for two labels (scaled by K / 2)."),
+                  help="Cap on mini-batch steps per stage for two labels (scaled by K / 2, "
+                  "and by |Omega'| / max_samples below max_samples)."),
         Parameter("update_steps", "int", 50, 1, None, label="Update steps",
                   help="The same cap for an update's learning of the head."),
         Parameter("correction_steps", "int", 300, 1, None, label="Correction steps",
