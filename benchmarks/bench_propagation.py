@@ -245,9 +245,12 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
                               "DeepProp alone (refine=False)", "DeepProp update (+1 stroke)")
     bare = "DeepProp default without the encoder (encoder='none')"
     sam = "MobileSAM from the strokes (peer)"
+    # The default's own pass is unpadded (mobile_sam.encode(square=False)): the same prompt
+    # on it, beside the peer's (its s / img: the prompt's only, the pass runs in the default).
+    sam_unpadded = "  MobileSAM's prompt on the default's unpadded pass (prompt s only)"
     plain_scm = "SCM without discrimination (Eq. R1 only)"
     methods = [default, bare, alone, update, "IP (Li et al. 2010)", "SCM (Xu et al. 2013)",
-               plain_scm, "random_walker", sam, "cv2.grabCut"]
+               plain_scm, "random_walker", sam, sam_unpadded, "cv2.grabCut"]
     methods = [m for m in methods if m.split(" (")[0] not in skip and m not in skip]
     if not methods:
         raise SystemExit("--skip leaves no method to run")
@@ -266,7 +269,7 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
     for name, image, labels, trimap in _grabcut_items(data, limit, scribbles):
         names.append(name)
         strokes = Scribbles(labels, _COLORS)
-        if sam in scores or (deepprop and encoder):
+        if sam in scores:
             emb, t_enc, c_enc = peer_mobilesam.embedding(name, image, cache=embeddings)
             phases.setdefault("MobileSAM encoder (once per image; CPU s beside)", []).append(
                 t_enc)
@@ -281,6 +284,10 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
             # which is timed alone).
             prop = Propagator(image)
             seg, t_default = _profiled_fit_predict(prop, strokes, phases)
+            if sam_unpadded in scores and prop.encoder:
+                fg, t_prompt = peer_mobilesam.segment(prop.embedding, labels)
+                scores[sam_unpadded].append(_f1(fg, trimap))
+                times[sam_unpadded].append(t_prompt)
             if default in scores:
                 scores[default].append(_f1(seg.labels == 0, trimap))
                 times[default].append(t_default)
@@ -316,8 +323,8 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
         if update in scores:
             # Update: fit without one stroke, then add it; compare with a fresh fit.
             partial = Propagator(image)
-            if partial.encoder:
-                partial.embedding = emb
+            if partial.encoder and deepprop:
+                partial.embedding = prop.embedding  # the default's pass (the update's own)
             partial.fit(Scribbles(_without_last_stroke(labels), _COLORS))
             partial.predict()  # an update starts from the last result (its fusion is reused)
             _, t_up = _timed(partial.update, strokes)

@@ -66,15 +66,22 @@ def _disk_scene(size=96):
 
 
 @weights
-@pytest.mark.parametrize("size", [1024, 256])
-def test_points_segment_a_disk(size):
+@pytest.mark.parametrize(("size", "square", "cropped"), [(1024, True, False), (256, True, False),
+                                                         (256, False, True), (1024, False, True)])
+def test_points_segment_a_disk(size, square, cropped):
     image, disk = _disk_scene()
-    emb = mobile_sam.encode(image, size=size)
-    assert emb.features.shape == (1, 256, size // 16, size // 16)
+    if cropped:  # a landscape image (96 x 76): unpadded, its grid keeps its aspect
+        image, disk = image[:76], disk[:76]
+    emb = mobile_sam.encode(image, size=size, square=square)
+    h, w = disk.shape
+    grid = (size // 16,) * 2 if square else (-(-round(h * size / w) // 16), size // 16)
+    assert emb.features.shape == (1, 256, *grid)
     strokes = np.full(disk.shape, -1)
     strokes[44:52, 40:46] = 0
     strokes[5:8, 5:90] = 1
-    mask = mobile_sam.prompted_logits(emb, strokes, 0)[0] > 0
+    logits, low = mobile_sam.prompted_logits(emb, strokes, 0)
+    assert logits.shape == disk.shape and low.shape == (1, 1, 4 * grid[0], 4 * grid[1])
+    mask = logits > 0
     iou = np.sum(mask & disk) / np.sum(mask | disk)
     assert iou > 0.9
 

@@ -201,15 +201,19 @@ def _grabcut(image: np.ndarray, scribbles) -> np.ndarray:
 
 def _mobile_sam(propagator, scribbles) -> np.ndarray | None:
     """The learned peer on the same strokes: MobileSAM prompted from them, each label but
-    label 0 (the background) against the rest (:mod:`patina.propagation.encoder`), on the
-    propagator's embedding; None without MobileSAM."""
+    label 0 (the background) against the rest (:mod:`patina.propagation.encoder`), on its
+    own pass (SAM's square input; the propagator's is unpadded); None without MobileSAM."""
     import numpy as np
 
+    from ..propagation import mobile_sam
     from ..propagation.encoder import encoder_maps
 
-    if propagator.embedding is None:
+    if propagator.encoder is None:
         return None
-    maps, _ = encoder_maps(propagator.embedding, scribbles.labels, scribbles.n_labels, 0)
+    rgb = propagator.image if propagator.image.shape[2] == 3 else np.repeat(
+        propagator.image, 3, axis=2)
+    embedding = mobile_sam.encode(rgb, propagator.device)
+    maps, _ = encoder_maps(embedding, scribbles.labels, scribbles.n_labels, 0)
     return np.argmax(maps, axis=2)
 
 

@@ -338,7 +338,11 @@ class Propagator:
 
     def _encoder_pass(self) -> Background:
         rgb = self.image if self.image.shape[2] == 3 else np.repeat(self.image, 3, axis=2)
-        return Background(mobile_sam.encode, rgb, self.device, self.fusion.encoder_size)
+        # Unpadded (square=False): on the 50 GrabCut images, MobileSAM prompted from
+        # scribbles_set1 scored F1 0.940 against the square's 0.918 (robot strokes: 0.859
+        # and 0.858), its pass 1.66 s against 2.49 s (benchmarks' ablation).
+        return Background(functools.partial(mobile_sam.encode, square=False), rgb,
+                          self.device, self.fusion.encoder_size)
 
     def _encode(self, progress: Progress) -> None:
         """The encoder's pass on this image, :meth:`_start_encoding`'s or one started now
