@@ -284,8 +284,9 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
             # which is timed alone).
             prop = Propagator(image)
             seg, t_default = _profiled_fit_predict(prop, strokes, phases)
-            if sam_unpadded in scores and prop.encoder:
-                fg, t_prompt = peer_mobilesam.segment(prop.embedding, labels)
+            own = prop.embedding  # before the rows below set the encoder aside
+            if sam_unpadded in scores and own is not None:
+                fg, t_prompt = peer_mobilesam.segment(own, labels)
                 scores[sam_unpadded].append(_f1(fg, trimap))
                 times[sam_unpadded].append(t_prompt)
             if default in scores:
@@ -323,8 +324,8 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
         if update in scores:
             # Update: fit without one stroke, then add it; compare with a fresh fit.
             partial = Propagator(image)
-            if partial.encoder and deepprop:
-                partial.embedding = prop.embedding  # the default's pass (the update's own)
+            if partial.encoder and deepprop and own is not None:
+                partial.embedding = own  # the default's pass (the update's own)
             partial.fit(Scribbles(_without_last_stroke(labels), _COLORS))
             partial.predict()  # an update starts from the last result (its fusion is reused)
             _, t_up = _timed(partial.update, strokes)
