@@ -292,14 +292,18 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
             if default in scores:
                 scores[default].append(_f1(seg.labels == 0, trimap))
                 times[default].append(t_default)
-            for label, (weight, from_maps, colour_start) in variants.items():
+            for label, (weight, from_maps, colour_start, start_weight) in variants.items():
                 if label in scores:
                     z = prop.estimate()
                     start = time.perf_counter()
                     maps = prop.encoder_maps(z)
                     pooled = maps if weight is None else pool(z, maps, weight)
+                    start_maps = None if start_weight is None else maps if np.isinf(
+                        start_weight) else pool(z, maps, start_weight)
                     fused = _connected(prop, _fuse_colour(prop, pooled, 2, start=colour_start,
-                                                          from_maps=from_maps), prop.seam_gap)
+                                                          from_maps=from_maps,
+                                                          start_maps=start_maps),
+                                       prop.seam_gap)
                     scores[label].append(_f1(fused == 0, trimap))
                     times[label].append(t_default - phases["fusion"][-1]
                                         + time.perf_counter() - start)
@@ -441,13 +445,16 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
 # The encoder's variants in the quality case, each a fusion of the default's network maps:
 # (encoder_weight, or None for the encoder's maps in the network's place; GrabCut's start
 # from the pooled maps' labels rather than the border's; its colour-only cuts, 0 for none:
-# the colour models then start from the pooled maps' cut). The default is (2.0, True, 5).
+# the colour models then start from the pooled maps' cut; the weight of the maps GrabCut's
+# start takes its labels from, None for the data term's). The default is (2.0, True, 5, None).
 _ENCODER_VARIANTS = [
-    ("weight 4", (4.0, True, 5)),
-    ("the encoder's maps in the network's place", (None, True, 5)),
-    ("weight 2, no colour-only start (colour models from the pooled cut)", (2.0, True, 0)),
-    ("weight 4, no colour-only start", (4.0, True, 0)),
-    ("the encoder's maps in the network's place, no colour-only start", (None, True, 0)),
+    ("weight 4", (4.0, True, 5, None)),
+    ("weight 2, GrabCut's start from weight 4's pooled maps", (2.0, True, 5, 4.0)),
+    ("weight 2, GrabCut's start from the encoder's maps", (2.0, True, 5, np.inf)),
+    ("the encoder's maps in the network's place", (None, True, 5, None)),
+    ("weight 2, no colour-only start (colour models from the pooled cut)", (2.0, True, 0, None)),
+    ("weight 4, no colour-only start", (4.0, True, 0, None)),
+    ("the encoder's maps in the network's place, no colour-only start", (None, True, 0, None)),
 ]
 
 
@@ -582,7 +589,8 @@ def _fuse_from(prop: Propagator, z: np.ndarray, smoothness: float, band: float |
 
 
 def _fuse_colour(prop: Propagator, z: np.ndarray, iterations: int, weight: float = 0.3,
-                 start: int = 0, grid: bool = True, from_maps: bool = False) -> np.ndarray:
+                 start: int = 0, grid: bool = True, from_maps: bool = False,
+                 start_maps: np.ndarray | None = None) -> np.ndarray:
     """The default fusion's labels with other colour-model settings (``start``: GrabCut's
     start's colour-only cuts, on the pixel grid or the superpixels; ``from_maps``: the start
     from the maps' labels, not the border's)."""
@@ -598,7 +606,7 @@ def _fuse_colour(prop: Propagator, z: np.ndarray, iterations: int, weight: float
     return fuse_with_colour(prop.image, z, strokes, fuse, iterations=iterations,
                             network_weight=weight, start=on_grid if grid else fuse,
                             start_iterations=start, start_from_maps=from_maps,
-                            rng=np.random.default_rng(prop.seed)).labels
+                            start_maps=start_maps, rng=np.random.default_rng(prop.seed)).labels
 
 
 def _connected(prop: Propagator, labels: np.ndarray, gap: int) -> np.ndarray:

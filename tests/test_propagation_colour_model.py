@@ -200,3 +200,20 @@ def test_three_labels_with_superpixels_keep_strokes_and_colours():
     assert set(np.unique(fused)) == {0, 1, 2}
     assert np.all(fused[strokes >= 0] == strokes[strokes >= 0])
     assert np.mean(fused == truth) > 0.98
+
+
+def test_a_start_from_maps_takes_its_labels_from_the_start_maps_when_given(jacket):
+    # GrabCut's start from the maps' labels: the data term's maps (the jacket the face's)
+    # unless other maps are given for the start (the jacket the foliage's, as a learned
+    # encoder's mask would give it); the start decides the ambiguous jacket.
+    image, probabilities, strokes, face, jacket = jacket
+    fuse = _fuse(image, strokes)
+    p_face = np.where(face, 0.98, 0.02)
+    others = np.stack([1 - p_face, p_face], axis=2)
+    runs = [fuse_with_colour(image, probabilities, strokes, fuse, start=fuse, start_iterations=5,
+                             start_from_maps=True, start_maps=maps,
+                             rng=np.random.default_rng(0)).labels
+            for maps in (None, probabilities, others)]
+    assert np.array_equal(runs[0], runs[1])
+    assert np.mean(runs[0][jacket] == 1) > 0.95
+    assert np.mean(runs[2][jacket] == 0) > 0.95 and np.mean(runs[2][face] == 1) > 0.95

@@ -172,6 +172,7 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
                      network_weight: float = SPEC["network_weight"].default,
                      start: Callable[..., Fusion] | None = None,
                      start_iterations: int = 0, start_from_maps: bool = False,
+                     start_maps: np.ndarray | None = None,
                      previous: Fusion | None = None, rng: np.random.Generator,
                      progress: Progress = None) -> Fusion:
     """The fusion of ``probabilities`` alternated with the labels' colour models (module doc).
@@ -202,6 +203,8 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
         GrabCut's start gives every unstroked pixel its most probable label in
         ``probabilities`` instead of the background's (with a learned encoder's masks
         in the maps, :mod:`.encoder`: a start from its mask).
+    start_maps : (H, W, K) ndarray, optional
+        The maps whose most probable labels start it, instead of ``probabilities``.
     previous : Fusion, optional
         The last fusion of this image (an update's): with ``start_iterations``
         the colour models start from its labels (the strokes on them), without
@@ -225,8 +228,9 @@ def fuse_with_colour(image: np.ndarray | Palette, probabilities: np.ndarray, str
     if previous is None and colour_start:
         # GrabCut's start: the strokes, every other pixel the background's. A label
         # whose strokes the fusion's grid lost has no colours to fit: no such start.
-        labels = np.where(strokes >= 0, strokes, np.argmax(probabilities, axis=2)
-                          if start_from_maps else _background(probabilities))
+        labels = np.where(strokes >= 0, strokes, np.argmax(
+            probabilities if start_maps is None else start_maps, axis=2)
+            if start_from_maps else _background(probabilities))
         if not _all_present(labels, k):
             labels = None
     grabcut = labels is not None
