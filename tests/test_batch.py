@@ -264,8 +264,8 @@ def test_interrupt_keeps_finished_jobs_and_leaves_no_partial_output(tmp_path):
     assert (tmp_path / "out/0.png").exists(), proc.communicate()
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole process group
     stopped = time.monotonic()
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, (out, err)  # out: the summary of a run never interrupted
     assert time.monotonic() - stopped < 15
     assert "not run (interrupted)" in err
     written = sorted(p.name for p in (tmp_path / "out").iterdir())
