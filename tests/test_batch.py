@@ -255,9 +255,13 @@ def test_interrupt_keeps_finished_jobs_and_leaves_no_partial_output(tmp_path):
     lines = [f"stains wall.png --source '10,10 250,10' --water-amount 30 --out out/{k}.png "
              f"--deposits out/{k}_d.png --seed {k}" for k in range(6)]
     (tmp_path / "jobs.txt").write_text("\n".join(lines) + "\n")
+    # Ctrl-C's default disposition in the batch, whatever the runner's: a job a shell starts in
+    # the background without job control ignores SIGINT, and so would the batch it inherits
+    # it to (Python keeps an ignored SIGINT ignored), while the workers set their own.
     proc = subprocess.Popen([sys.executable, "-m", "patina", "batch", "jobs.txt", "--workers",
                              "1"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     while not (tmp_path / "out/0.png").exists() and time.monotonic() < deadline:
         time.sleep(0.05)
