@@ -446,7 +446,8 @@ def quality(data: Path, limit: int | None, skip: set[str], scribbles: str = "set
 # (encoder_weight, or None for the encoder's maps in the network's place; GrabCut's start
 # from the pooled maps' labels rather than the border's; its colour-only cuts, 0 for none:
 # the colour models then start from the pooled maps' cut; the weight of the maps GrabCut's
-# start takes its labels from, None for the data term's). The default is (2.0, True, 5, None).
+# start takes its labels from, None for the data term's, inf for the encoder's maps alone).
+# The default is (2.0, True, 5, None).
 _ENCODER_VARIANTS = [
     ("weight 4", (4.0, True, 5, None)),
     ("weight 2, GrabCut's start from weight 4's pooled maps", (2.0, True, 5, 4.0)),

@@ -205,14 +205,13 @@ def _mobile_sam(propagator, scribbles) -> np.ndarray | None:
     own pass (SAM's square input; the propagator's is unpadded); None without MobileSAM."""
     import numpy as np
 
+    from ..image import to_rgb
     from ..propagation import mobile_sam
     from ..propagation.encoder import encoder_maps
 
     if propagator.encoder is None:
         return None
-    rgb = propagator.image if propagator.image.shape[2] == 3 else np.repeat(
-        propagator.image, 3, axis=2)
-    embedding = mobile_sam.encode(rgb, propagator.device)
+    embedding = mobile_sam.encode(to_rgb(propagator.image), propagator.device)
     maps, _ = encoder_maps(embedding, scribbles.labels, scribbles.n_labels, 0)
     return np.argmax(maps, axis=2)
 

@@ -540,7 +540,7 @@ def predict(embedding: Embedding, points: np.ndarray, positive: np.ndarray,
         Pixel coordinates as (x, y) = (column, row) in the image.
     positive : (N,) bool array
         True for a positive point (on the object), False for a negative one.
-    mask_input : (1, 1, S / 4, S / 4) tensor, optional
+    mask_input : (1, 1, 4 h, 4 w) tensor, optional
         A previous prediction's low-resolution logits.
 
     Returns
@@ -569,7 +569,8 @@ def predict(embedding: Embedding, points: np.ndarray, positive: np.ndarray,
 
 def _low_res(e: Embedding, points: np.ndarray, positive: np.ndarray,
              mask_input: torch.Tensor | None) -> torch.Tensor:
-    """:func:`predict`'s low-resolution logits, (1, 1, S / 4, S / 4)."""
+    """:func:`predict`'s low-resolution logits, (1, 1, 4 h, 4 w) for the embedding's h x w
+    grid."""
     device = e.features.device
     model = load(device)
     h, w = e.shape
@@ -621,7 +622,7 @@ def prompted_logits(embedding: Embedding, strokes: np.ndarray, label: int,
 
     Parameters
     ----------
-    previous : (1, 1, S / 4, S / 4) tensor, optional
+    previous : (1, 1, 4 h, 4 w) tensor, optional
         The low-resolution logits of this label's prompt before the strokes were edited:
         then one prediction, with the edited strokes' points and these as ``mask_input``,
         as SAM's interactive loop refines its last mask click by click (half the time of
@@ -631,7 +632,7 @@ def prompted_logits(embedding: Embedding, strokes: np.ndarray, label: int,
     -------
     logits : (H, W) float32 ndarray
         The last prediction's logits at the image's size.
-    low : (1, 1, S / 4, S / 4) tensor
+    low : (1, 1, 4 h, 4 w) tensor
         Its low-resolution logits (a next edit's ``previous``).
     """
     strokes = np.asarray(strokes)

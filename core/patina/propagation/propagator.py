@@ -6,13 +6,14 @@ import functools
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import cv2
 import numpy as np
 import torch
 
 from ..errors import InputError
+from ..image import to_rgb
 from ..inputs import Scribbles, read_scribbles
 from ..progress import Progress, check_progress, report, subrange
 from ..specs.propagation import SPEC
@@ -100,6 +101,31 @@ class Segmentation:
         (H, W, 3), or (H, W, 4) with the input's alpha when it had one.
         """
         return join_alpha(self.colors[self.labels], self.alpha)
+
+
+class _Prompt(NamedTuple):
+    """The encoder's prompted maps of one stroke set against one background label."""
+
+    strokes: np.ndarray
+    background: int
+    maps: np.ndarray  # (H, W, K) label probabilities
+    lows: dict[int, torch.Tensor]  # each prompted label's low-resolution logits
+    colors: np.ndarray  # the labels' stroke colours
+
+
+class _Prompting(NamedTuple):
+    """A :class:`_Prompt` being made beside the learning (:mod:`.background`)."""
+
+    strokes: np.ndarray
+    background: int
+    work: Background
+
+
+def _prompted_for(prompt: _Prompt | _Prompting | None, strokes: np.ndarray,
+                  background: int) -> bool:
+    """Whether ``prompt`` is (or will be) of these strokes against this background."""
+    return (prompt is not None and prompt.background == background
+            and np.array_equal(prompt.strokes, strokes))
 
 
 # segment()'s peak resident memory above the process's before it (superpixel cut and band,
@@ -210,10 +236,8 @@ class Propagator:
         self.encoder = resolve_encoder(self.fusion.encoder, self.image.shape[:2])
         self._embedding = None
         self._encoding: Background | None = None  # the encoder's pass while it runs
-        # (strokes, background, maps, each label's low-resolution logits, stroke colours) of
-        # the last prompt
-        self._encoded: tuple | None = None
-        self._prompting: tuple | None = None  # (strokes, background, Background) of the next
+        self._encoded: _Prompt | None = None  # the last prompt's
+        self._prompting: _Prompting | None = None  # the next, while it runs
         self.scribbles: Scribbles | None = None
         self.net: DeepPropNet | None = None
         self._net_colors = np.zeros((0, 3), np.float32)
@@ -330,14 +354,14 @@ class Propagator:
         try:
             yield
         except BaseException:
-            for work in (self._encoding, self._prompting and self._prompting[2]):
+            for work in (self._encoding, self._prompting and self._prompting.work):
                 if work is not None:
                     work.cancel()
             self._encoding = self._prompting = None
             raise
 
     def _encoder_pass(self) -> Background:
-        rgb = self.image if self.image.shape[2] == 3 else np.repeat(self.image, 3, axis=2)
+        rgb = to_rgb(self.image)
         # Unpadded (square=False): on the 50 GrabCut images, MobileSAM prompted from
         # scribbles_set1 scored F1 0.940 against the square's 0.918 (robot strokes: 0.859
         # and 0.858), its pass 1.66 s against 2.49 s (benchmarks' ablation).
@@ -366,29 +390,28 @@ class Propagator:
         gives it (:mod:`.encoder`; prompted once per stroke set)."""
         strokes = self.scribbles.labels
         background = background_label(z)
-        last, early, self._prompting = self._encoded, self._prompting, None
-        if last is None or last[1] != background or not np.array_equal(last[0], strokes):
-            if early is not None and early[1] == background and np.array_equal(early[0],
-                                                                                  strokes):
-                self._encoded = early[2].result()
-            else:
-                self._encoded = self._prompts(background)()
-        return self._encoded[2]
+        early, self._prompting = self._prompting, None
+        if not _prompted_for(self._encoded, strokes, background):
+            self._encoded = (early.work.result() if _prompted_for(early, strokes, background)
+                             else self._prompts(background)())
+        return self._encoded.maps
 
-    def _prompts(self, background: int) -> Callable[..., tuple]:
+    def _prompts(self, background: int) -> Callable[..., _Prompt]:
         """The encoder's prompting of the current strokes against ``background``: a
-        function (of a ``progress`` it ignores: 0.1-0.2 s) that gives what ``_encoded``
-        keeps. An edit of the same labels goes on from their last prompts' logits (one
-        decoder pass per label instead of two, :func:`.mobile_sam.prompted_logits`)."""
+        function (of a ``progress`` it ignores: 0.1-0.2 s) that gives the :class:`_Prompt`
+        that ``_encoded`` keeps. An edit of the same labels goes on from their last prompts'
+        logits (one decoder pass per label instead of two,
+        :func:`.mobile_sam.prompted_logits`)."""
         strokes, colors = self.scribbles.labels.copy(), self.scribbles.colors.copy()
         last, embedding = self._encoded, self.embedding
-        same = (last is not None and last[1] == background and len(last[4]) == len(colors)
-                and _matching(colors, last[4]) == list(range(len(colors))))
-        previous = last[3] if same else None
+        same = (last is not None and last.background == background
+                and len(last.colors) == len(colors)
+                and _matching(colors, last.colors) == list(range(len(colors))))
+        previous = last.lows if same else None
 
-        def prompt(progress: Progress = None) -> tuple:
+        def prompt(progress: Progress = None) -> _Prompt:
             maps, lows = encoder_maps(embedding, strokes, len(colors), background, previous)
-            return strokes, background, maps, lows, colors
+            return _Prompt(strokes, background, maps, lows, colors)
 
         return prompt
 
@@ -398,12 +421,14 @@ class Propagator:
         They depend on the strokes and on the background label, which the network
         gives after its learning: prompted here with the last one's, which an update
         seldom changes (:meth:`encoder_maps` prompts again when it did)."""
-        if not self._encoded_fusion or self._embedding is None or self._encoded is None:
+        last = self._encoded
+        if not self._encoded_fusion or self._embedding is None or last is None:
             return
-        strokes, background = self.scribbles.labels, self._encoded[1]
-        if background < self.scribbles.n_labels and not np.array_equal(self._encoded[0],
-                                                                        strokes):
-            self._prompting = (strokes.copy(), background, Background(self._prompts(background)))
+        strokes = self.scribbles.labels
+        if last.background < self.scribbles.n_labels and not np.array_equal(last.strokes,
+                                                                             strokes):
+            self._prompting = _Prompting(strokes.copy(), last.background,
+                                         Background(self._prompts(last.background)))
 
     def _fuse(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Graph-cut labels from the maps (:mod:`.graphcut`), made soft masks at full size."""
