@@ -209,7 +209,7 @@ def bench_two_materials(out: Path) -> None:
                      "yes" if f["two materials"] else "no (B-W degrees)", f["growth"],
                      f["connected"], f["colours in rust"], f["relief / patch"],
                      f["no-details relief / patch"], f["relief / no-details"], f["halo"],
-                     f["halo no-details"],
+                     f["own share"], f["grown share"], f["halo over own"], f["halo no-details"],
                      f["halo dew"], f["steps"], f["steps no-details"], f["photo steps"],
                      f["clean degree p99"], f["dew dE"], f["dew texture"]])
         sheet.append((f"{scene.title} ({scene.licence})",
@@ -219,13 +219,17 @@ def bench_two_materials(out: Path) -> None:
                 ["scene", "tuning", "two materials", "growth (new / patch)",
                  "new connected to spot", "colours in weathered p1-p99", "relief / patch",
                  "no-details relief / patch", "relief / no-details (>= 1.5)", "halo px",
-                 "halo px no-details",
+                 "patch's own share beyond", "grown share beyond",
+                 "halo px over the patch's share", "halo px no-details",
                  "halo px deweathered", "far p99 step", "far p99 step no-details",
                  "photo's p99 step", "clean degree p99", "deweathered dE to clean",
                  "deweathered relief / clean's"], rows,
                 note="New = clean pixels (truth < 0.02, or degree < 0.5 without truth) at degree "
                 ">= 0.9; relief = std of L* less its 2-px Gaussian; halo = pixels pushed beyond "
-                "both materials' 5th/95th L* by > 5; steps over clean pixels > 24 px from the "
+                "both materials' 5th/95th L* by > 5 (the patch's own share of its pixels beyond "
+                "them, the grown pixels' share, and the halo less the patch's share of the grown "
+                "pixels: those whose degree rose to 0.5 or more); steps over clean pixels > 24 px "
+                "from the "
                 "weathered area (nan: none that far). --no-details is Bandeira and Walter's "
                 "rendering (reflectance only) on this method's degrees where two materials are "
                 "told; on the issue's scenes their degrees too (main) grow nothing to 0.9 and "

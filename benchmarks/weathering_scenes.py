@@ -233,8 +233,17 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
     high = max(t[1] for t in tails) + 5
     was_inside = (light_in >= low) & (light_in <= high)
 
+    def beyond(light):
+        return (light < low) | (light > high)
+
     def halo(light):
-        return int((region & was_inside & ((light < low) | (light > high))).sum())
+        return int((region & was_inside & beyond(light)).sum())
+
+    # The weathered material's own pixels beyond the tails (a rust's black pits and bright
+    # flecks on dark granite: 3 % of them): grown rust that copies it has its share too.
+    own_share = float(beyond(light_in)[weathered & inner].mean())
+    # The pixels that took the weathered material's look: their degree rose, to 0.5 at least.
+    moved = region & (ours.degree >= 0.5) & (ours.degree > ours.initial_degree + 0.01)
 
     far = inner & (ndimage.distance_transform_edt(~grown) > 24) & clean
 
@@ -260,6 +269,9 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
         "no-details relief / patch": float(r_base[new].std() / patch_relief) if new.any()
         else float("nan"),
         "halo": halo(light_out), "halo no-details": halo(light_base), "halo dew": halo(light_dew),
+        "own share": own_share,
+        "grown share": float(beyond(light_out)[moved].mean()) if moved.any() else float("nan"),
+        "halo over own": max(0, halo(light_out) - int(np.ceil(own_share * moved.sum()))),
         "steps": steps(light_out - light_in), "steps no-details": steps(light_base - light_in),
         "photo steps": steps(light_in),
         "clean degree p99": float(np.percentile(ours.initial_degree[clean], 99)),

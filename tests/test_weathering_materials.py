@@ -312,3 +312,22 @@ def test_a_cast_shadow_and_a_sunlit_face_are_the_clean_materials_light():
     assert session._target.two_materials
     away = (roi > 0) & ~band(spot)
     assert np.abs(session.d0 - spot)[away].max() < 0.01
+
+
+def test_the_weathered_reflectance_is_the_spots():
+    # A lighter area elsewhere that reads as the weathered material (a cement block's
+    # sunlit face as light as its grime) is not the spot's material: in W_l(1) it made the
+    # grown grime 4 L* lighter than the grime, past its own lightest pixels.
+    image, _, spot = plate(grooves=False)
+    yy, xx = np.mgrid[: SIZE[0], : SIZE[1]]
+    other = (xx >= 8) & (xx < 48) & (yy >= 80) & (yy < 108)
+    image = np.where(other[:, :, None], np.clip(RUST * np.float32(1.6), 0, 1),
+                     image).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    session = WeatheringSession(image, roi, LEAST, MOST)
+    assert session._target.two_materials
+    assert session.d0[ndimage.binary_erosion(other, iterations=2)].min() >= 0.99
+    rust = ndimage.binary_erosion(spot > 0, iterations=2)
+    spots = np.median(rgb_to_lab(image)[rust][:, 0])
+    assert abs(session.new_table[-1, 0] - spots) < 1.0

@@ -185,7 +185,10 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
             degree, two_materials = material_degree(lab, degree, region, (least_px, most_px),
                                                     luminance_weight=params.luminance_weight)
         if two_materials:  # every pixel is of one material or of the boundary between them
-            region_for_map = region
+            # ... but the weathered material is the spot's: parts read as it elsewhere (a
+            # sunlit face as light as the grime) brightened W_l(1) by 4 L* (issue 21).
+            apart = (degree >= 0.5) & (_from_the_spot(degree, _centre(most_px)) < 0.5)
+            region_for_map = region & ~apart
     appearance = AppearanceMap.build(lab, degree, region_for_map, params.bins,
                                      robust=two_materials)
     reflectance = appearance.lookup(degree)
