@@ -139,7 +139,8 @@ def scenes() -> list[Scene]:
 
     ``tuned``: the issue's two scenes (and the suite's synthetic plate) were
     looked at while choosing the method's constants, and concrete + moss and
-    plaster + mud while choosing the test for stages; the last three were made
+    plaster + mud while choosing the test for stages, the cement block while choosing
+    W_l(1) from the spot's material; the last three were made
     to reproduce the held-out scenes' failures (a cast shadow and a sunlit face,
     dark joints through the spot, a dark clean material) and tuned on; the
     others are held out.
@@ -168,7 +169,7 @@ def scenes() -> list[Scene]:
         _pasted("white siding + rust (issue)", siding, rust, (420, 300), 60, 2,
                 "CC BY 4.0 (Berasategi, lomiri-wallpapers) + " + gpl),
         _pasted("cement block + grime", cement, dirt, (200, 110), 40, 3,
-                "CC BY-SA 3.0 (Achim Hering) + " + gpl, tuned=False),
+                "CC BY-SA 3.0 (Achim Hering) + " + gpl),
         _pasted("concrete + moss", concrete, moss, (70, 120), 35, 4,
                 "CC BY 4.0 (Freespace) + LGPL-3 (plasma-workspace-wallpapers)"),
         _pasted("wood planks + grime", planks, dirt, (300, 100), 40, 5,
