@@ -211,7 +211,7 @@ def bench_two_materials(out: Path) -> None:
                      f["no-details relief / patch"], f["relief / no-details"], f["halo"],
                      f["own share"], f["grown share"], f["halo over own"], f["halo no-details"],
                      f["halo dew"], f["steps"], f["steps no-details"], f["photo steps"],
-                     f["clean degree p99"], f["dew dE"], f["dew texture"]])
+                     f["clean degree p99"], f["dew dE"], f["dew texture"], f["dew far change"]])
         sheet.append((f"{scene.title} ({scene.licence})",
                       [scene.image, f["ours"].image, f["base"].image, f["dew"].image]))
     print_table("Two-material surfaces (issue 21): weather 0.6 and deweather 1.0, with and "
@@ -223,17 +223,19 @@ def bench_two_materials(out: Path) -> None:
                  "halo px over the patch's share", "halo px no-details",
                  "halo px deweathered", "far p99 step", "far p99 step no-details",
                  "photo's p99 step", "clean degree p99", "deweathered dE to clean",
-                 "deweathered relief / clean's"], rows,
+                 "deweathered relief / clean's",
+                 "deweathered p99 |dL*| far from the patch"], rows,
                 note="New = clean pixels (truth < 0.02, or degree < 0.5 without truth) at degree "
                 ">= 0.9; relief = std of L* less its 2-px Gaussian; halo = pixels pushed beyond "
                 "both materials' 5th/95th L* by > 5 (the patch's own share of its pixels beyond "
                 "them, the grown pixels' share, and the halo less the patch's share of the grown "
                 "pixels: those whose degree rose to 0.5 or more); steps over clean pixels > 24 px "
-                "from the "
-                "weathered area (nan: none that far). --no-details is Bandeira and Walter's "
-                "rendering (reflectance only) on this method's degrees where two materials are "
-                "told; on the issue's scenes their degrees too (main) grow nothing to 0.9 and "
-                "leave 303 and 200 halo pixels. The thesis gives no figures for these.")
+                "from the weathered area (nan: none that far); deweathered far: the p99 "
+                "change of L* over clean pixels > 24 px from the weathered spot. --no-details "
+                "is Bandeira and Walter's rendering (reflectance only) on this method's degrees "
+                "where two materials are told; on the issue's scenes their degrees too (main) "
+                "grow nothing to 0.9 and leave 303 and 200 halo pixels. The thesis gives no "
+                "figures for these.")
     path = out / "weathering_two_materials.png"
     ws.contact_sheet(sheet, path)
     print(f"contact sheet: {path}")

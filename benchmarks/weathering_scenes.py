@@ -255,6 +255,9 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
             else float("nan")
 
     dew_patch = weathered & inner & ndimage.binary_erosion(weathered, iterations=3)
+    # Deweathering far from the weathered spot: the clean material stays as it is (a deck's
+    # gaps, read as the grime, were filled with wood).
+    dew_far = clean & inner & (ndimage.distance_transform_edt(~weathered) > 24)
     lab_dew = rgb_to_lab(dew.image[:, :, :3]).astype(np.float64)
     clean_mean = lab_in[clean].mean(axis=0)
     r_dew = relief(light_dew)
@@ -278,6 +281,8 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
         "clean degree p99": float(np.percentile(ours.initial_degree[clean], 99)),
         "dew dE": float(np.linalg.norm(lab_dew[dew_patch].mean(axis=0) - clean_mean))
         if dew_patch.any() else float("nan"),
+        "dew far change": float(np.percentile(np.abs(light_dew - light_in)[dew_far], 99))
+        if dew_far.any() else float("nan"),
         "dew texture": float(r_dew[dew_patch].std() / max(r_in[clean & inner].std(), 1e-9))
         if dew_patch.any() else float("nan"),
     }

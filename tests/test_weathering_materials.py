@@ -331,3 +331,29 @@ def test_the_weathered_reflectance_is_the_spots():
     rust = ndimage.binary_erosion(spot > 0, iterations=2)
     spots = np.median(rgb_to_lab(image)[rust][:, 0])
     assert abs(session.new_table[-1, 0] - spots) < 1.0
+
+
+def test_parts_apart_from_the_spot_stay_unless_painted():
+    # Parts read as the weathered material apart from the picked spot (a deck's gaps, a
+    # siding's groove, a cement block's sunlit face) were filled with the clean material
+    # when deweathering the region (p99 |dL*| 75, 51 far from the patch); the amount moves
+    # the spot, the brush reaches every part.
+    image, _, spot = plate()
+    yy, xx = np.mgrid[: SIZE[0], : SIZE[1]]
+    other = np.hypot(xx - 30, yy - 95) <= 6
+    image = np.where(other[:, :, None], image[CENTRE[1], CENTRE[0]], image).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    session = WeatheringSession(image, roi, LEAST, MOST)
+    part = ndimage.binary_dilation(other, iterations=3) & (session.initial_degree >= 0.5)
+    assert part.sum() >= 0.9 * other.sum()
+    rust = ndimage.binary_erosion(spot > 0, iterations=2)
+    for mode in ("deweather", "weather"):
+        out = session.set_amount(1.0, mode=mode)
+        np.testing.assert_array_equal(out[part], image[part])
+    out = session.set_amount(1.0, mode="deweather")
+    assert np.abs(lightness(out) - lightness(image))[rust].mean() > 10  # the spot is gone
+    session.set_amount(0.0, mode="deweather")
+    session.dab(30, 95, radius=8, speed=1.0, mode="deweather", falloff="constant")
+    inside = ndimage.binary_erosion(other, iterations=2)
+    assert np.abs(lightness(session.image) - lightness(image))[inside].mean() > 10

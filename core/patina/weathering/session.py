@@ -106,6 +106,7 @@ class _Material:
     least: tuple[float, float]          # sample centres (x, y) in window coordinates
     most: tuple[float, float]
     two_materials: bool                 # the degree is the material's (material_degree)
+    apart: np.ndarray                   # (h, w) bool: read as weathered, not the spot's part
 
     @property
     def chroma(self) -> np.ndarray:
@@ -168,6 +169,7 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     lab = rgb_to_lab(crop)
     report(progress, 0.0, "degree map")
     two_materials = False
+    apart = np.zeros(region.shape, bool)
     if least is None:  # a target without samples: all of it is unweathered (§4.3)
         degree = np.zeros(region.shape, np.float32)
         least_px = most_px = region_for_map = region
@@ -208,7 +210,7 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     weight = np.where(region, roi[y0:y1, x0:x1], 0).astype(np.float32)
     return _Material((y0, y1, x0, x1), crop, lab, region, weight, degree, appearance,
                      reflectance, shading, coarse, fine, _centre(least_px), _centre(most_px),
-                     two_materials)
+                     two_materials, apart)
 
 
 
@@ -348,6 +350,8 @@ class WeatheringSession:
         region = target.region
         spread = max(1.0, self.params.spread / 100 * max(region.shape))
         self._front = self.blend = target.two_materials and not self.transfer
+        self._still = (~target.apart).astype(np.float32) if self._front and target.apart.any() \
+            else 1.0
         high = FRONT_RATE_HIGH if self._front else RATE_HIGH
         seeds = _from_the_spot(self.start, target.most) if self._front else self.start
         self._rate = {True: growth_rate(seeds, region, spread, high=high),
@@ -447,7 +451,8 @@ class WeatheringSession:
         """
         mask = self.d0 >= self.threshold if weathering else self.d0 < self.threshold
         if self._target.two_materials:
-            mask &= self.d0 >= PURE if weathering else self.d0 <= 1.0 - PURE
+            mask &= (self.d0 >= PURE) & ~self._target.apart if weathering \
+                else self.d0 <= 1.0 - PURE
             if not weathering:
                 mask &= inside_by(mask, THIN)
         return mask
@@ -511,7 +516,10 @@ class WeatheringSession:
             with K_w = 1 to degree 1 (0 when deweathering).
         mode : 'weather' or 'deweather'
         brush : (H, W) array_like in [0, 1], optional
-            A painted K_w per pixel (white = full speed); default 1 everywhere.
+            A painted K_w per pixel (white = full speed); default 1 everywhere
+            but, on a surface of two materials, 0 on the parts read as the
+            weathered material that are not connected to the most-weathered
+            spot (they stay as they are).
 
         Returns
         -------
@@ -520,7 +528,11 @@ class WeatheringSession:
         """
         weathering = self._mode(mode)
         amount = check_parameters(SPEC, {"amount": amount})["amount"]
-        factor: np.ndarray | float = 1.0
+        # Two materials: the amount moves the spot's material and the clean one (K_w = 0 on
+        # parts read as weathered apart from the spot: a deck's gaps, a siding's groove and
+        # a sunlit face were filled with the clean material when deweathering); a painted
+        # K_w reaches them too.
+        factor: np.ndarray | float = self._still
         if brush is not None:
             y0, y1, x0, x1 = self._target.window
             factor = as_mask(brush, "brush", shape=self._source.shape)[y0:y1, x0:x1]
