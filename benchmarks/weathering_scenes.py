@@ -139,8 +139,9 @@ def scenes() -> list[Scene]:
 
     ``tuned``: the issue's two scenes (and the suite's synthetic plate) were
     looked at while choosing the method's constants, and concrete + moss and
-    plaster + mud while choosing the test for stages, the cement block while choosing
-    W_l(1) from the spot's material; the last three were made
+    plaster + mud while choosing the test for stages, the cement block and the wood
+    planks while choosing W_l(1) from the spot's material and leaving the parts apart from
+    it as they are; the last three were made
     to reproduce the held-out scenes' failures (a cast shadow and a sunlit face,
     dark joints through the spot, a dark clean material) and tuned on; the
     others are held out.
@@ -173,7 +174,7 @@ def scenes() -> list[Scene]:
         _pasted("concrete + moss", concrete, moss, (70, 120), 35, 4,
                 "CC BY 4.0 (Freespace) + LGPL-3 (plasma-workspace-wallpapers)"),
         _pasted("wood planks + grime", planks, dirt, (300, 100), 40, 5,
-                "LGPL-3 (plasma-workspace-wallpapers) + " + gpl, tuned=False),
+                "LGPL-3 (plasma-workspace-wallpapers) + " + gpl),
         _pasted("slate + moss", slate, log_moss, (190, 120), 45, 6,
                 "GPL (gimp-data) + GPL-2+ (tuxpaint-data)", tuned=False),
         _pasted("plaster + dried mud", wall, mud, (150, 160), 45, 7,
