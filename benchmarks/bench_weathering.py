@@ -225,17 +225,17 @@ def bench_two_materials(out: Path) -> None:
                  "photo's p99 step", "clean degree p99", "deweathered dE to clean",
                  "deweathered relief / clean's",
                  "deweathered p99 |dL*| far from the patch"], rows,
-                note="New = clean pixels (truth < 0.02, or degree < 0.5 without truth) at degree "
-                ">= 0.9; relief = std of L* less its 2-px Gaussian; halo = pixels pushed beyond "
-                "both materials' 5th/95th L* by > 5 (the patch's own share of its pixels beyond "
-                "them, the grown pixels' share, and the halo less the patch's share of the grown "
-                "pixels: those whose degree rose to 0.5 or more); steps over clean pixels > 24 px "
-                "from the weathered area (nan: none that far); deweathered far: the p99 "
-                "change of L* over clean pixels > 24 px from the weathered spot. --no-details "
-                "is Bandeira and Walter's rendering (reflectance only) on this method's degrees "
-                "where two materials are told; on the issue's scenes their degrees too (main) "
-                "grow nothing to 0.9 and leave 303 and 200 halo pixels. The thesis gives no "
-                "figures for these.")
+                note="New = clean pixels (truth < 0.02, or degree < 0.5 without truth) turned "
+                "from degree < 0.5 to >= 0.9; relief = std of L* less its 2-px Gaussian; halo = "
+                "pixels pushed beyond both materials' 5th/95th L* by > 5 (the patch's own share "
+                "of its pixels beyond them, the grown pixels' share, and the halo less the "
+                "patch's share of the grown pixels: those whose degree rose to 0.5 or more); "
+                "steps over clean pixels > 24 px from the weathered area (nan: none that far); "
+                "deweathered far: the p99 change of L* over clean pixels > 24 px from the "
+                "weathered spot. --no-details is Bandeira and Walter's rendering (reflectance "
+                "only) on this method's degrees where two materials are told; on the issue's "
+                "scenes their degrees too (main) grow nothing to 0.9 and leave 303 and 200 halo "
+                "pixels. The thesis gives no figures for these.")
     path = out / "weathering_two_materials.png"
     ws.contact_sheet(sheet, path)
     print(f"contact sheet: {path}")

@@ -220,7 +220,7 @@ def figures(scene: Scene, amount: float = 0.6, dew_amount: float = 1.0, **option
     lab_out = rgb_to_lab(ours.image[:, :, :3]).astype(np.float64)
     light_in, light_out = lab_in[:, :, 0], lab_out[:, :, 0]
     light_base, light_dew = _lightness(base.image), _lightness(dew.image)
-    new = clean & inner & (ours.degree >= 0.9)
+    new = clean & inner & (ours.degree >= 0.9) & (ours.initial_degree < 0.5)
     grown = ours.degree >= 0.5
     labels, _ = ndimage.label(grown)
     root = labels[scene.most[1], scene.most[0]]

@@ -357,3 +357,24 @@ def test_parts_apart_from_the_spot_stay_unless_painted():
     session.dab(30, 95, radius=8, speed=1.0, mode="deweather", falloff="constant")
     inside = ndimage.binary_erosion(other, iterations=2)
     assert np.abs(lightness(session.image) - lightness(image))[inside].mean() > 10
+
+
+def test_an_arm_off_the_spot_is_not_the_spot():
+    # A 12-px band of the weathered look that touches the spot and runs on (a deck's gap,
+    # read as its grime) carried the grime along every board: only what lies within 2 THIN
+    # of the spot's body seeds the growth and is deweathered by the amount.
+    image, _, _ = plate(grooves=False)
+    yy, xx = np.mgrid[: SIZE[0], : SIZE[1]]
+    arm = (np.abs(yy - CENTRE[1]) <= 6) & (xx < CENTRE[0])
+    rust = image[CENTRE[1], CENTRE[0]]
+    image = np.where(arm[:, :, None], rust, image).astype(np.float32)
+    roi = np.zeros(SIZE, np.float32)
+    roi[2:-2, 2:-2] = 1
+    session = WeatheringSession(image, roi, (20, 20), MOST)
+    far = arm & (xx < CENTRE[0] - RADIUS - 20) & (session.initial_degree >= 0.5)
+    assert session.d0[ndimage.binary_erosion(far, iterations=2)].min() >= 0.99
+    out = session.set_amount(1.0, mode="deweather")
+    np.testing.assert_array_equal(out[far], image[far])
+    session.set_amount(0.6)
+    beside = (np.abs(yy - CENTRE[1]) > 16) & (xx < CENTRE[0] - RADIUS - 24) & (roi > 0)
+    assert session.degree[beside].max() < 0.5  # no growth along the arm

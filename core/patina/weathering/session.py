@@ -135,22 +135,35 @@ def _centre(pixels: np.ndarray) -> tuple[float, float]:
     return float(xs.mean()), float(ys.mean())
 
 
+def _touching(mask: np.ndarray, x: int, y: int) -> np.ndarray:
+    """The parts of ``mask`` (8-connected) within POINT_RADIUS of (x, y); empty if none."""
+    _, parts = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    near = parts[max(y - POINT_RADIUS, 0):y + POINT_RADIUS + 1,
+                 max(x - POINT_RADIUS, 0):x + POINT_RADIUS + 1]
+    return np.isin(parts, np.unique(near[near > 0]))
+
+
 def _from_the_spot(degree: np.ndarray, spot: tuple[float, float]) -> np.ndarray:
     """``degree`` on the weathered parts (degree >= 0.5) connected to ``spot`` (x, y), else 0.
 
     Two materials grow from the most-weathered spot (issue 21): a textured
     plaster's darkest pits, read as the weathered material, seeded blobs of
     mud all over it, each ringed by the boundary's grey. Where no weathered
-    part lies within POINT_RADIUS of the spot, every one seeds.
+    part lies within POINT_RADIUS of the spot, every one seeds. Of the spot's
+    part, only what lies within 2 THIN of its body (the part opened by a disc
+    of that radius) counts, where the spot is on its body: a deck's dark gaps,
+    read as its grime and touching it, carried the grime along every board
+    and, deweathered, were filled with wood.
     """
-    _, parts = cv2.connectedComponents((degree >= 0.5).astype(np.uint8), connectivity=8)
     x, y = round(spot[0]), round(spot[1])
-    near = parts[max(y - POINT_RADIUS, 0):y + POINT_RADIUS + 1,
-                 max(x - POINT_RADIUS, 0):x + POINT_RADIUS + 1]
-    touched = np.unique(near[near > 0])
-    if not touched.size:
+    own = _touching(degree >= 0.5, x, y)
+    if not own.any():
         return degree
-    return np.where(np.isin(parts, touched), degree, 0.0).astype(np.float32)
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (4 * THIN + 1, 4 * THIN + 1))
+    body = _touching(cv2.morphologyEx(own.view(np.uint8), cv2.MORPH_OPEN, disc) > 0, x, y)
+    if body.any():
+        own &= cv2.dilate(body.view(np.uint8), disc) > 0
+    return np.where(own, degree, 0.0).astype(np.float32)
 
 
 def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
