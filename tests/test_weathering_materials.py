@@ -117,16 +117,22 @@ def test_growth_from_the_spot_with_the_rusts_colours_and_relief(scene, results):
     assert relief(ours.image)[new].std() >= 1.5 * relief(base.image)[new].std()
 
 
-def test_only_the_picked_spot_grows():
-    # A second, smaller rust spot on the plate is weathered material too, but the
-    # growth comes from the most-weathered pick: a plaster's dark pits read as mud
-    # seeded grey-ringed blobs all over it (growth 0.04 -> 0.96 of the patch there).
+def second_spot() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(image, spot, other, roi): the plate with a second, smaller rust spot ``other``."""
     image, _, spot = plate()
     yy, xx = np.mgrid[: SIZE[0], : SIZE[1]]
     other = np.hypot(xx - 30, yy - 95) <= 6
     image = np.where(other[:, :, None], image[CENTRE[1], CENTRE[0]], image).astype(np.float32)
     roi = np.zeros(SIZE, np.float32)
     roi[2:-2, 2:-2] = 1
+    return image, spot, other, roi
+
+
+def test_only_the_picked_spot_grows():
+    # A second, smaller rust spot on the plate is weathered material too, but the
+    # growth comes from the most-weathered pick: a plaster's dark pits read as mud
+    # seeded grey-ringed blobs all over it (growth 0.04 -> 0.96 of the patch there).
+    image, spot, other, roi = second_spot()
     out = patina.weather(image, roi, LEAST, MOST, amount=0.6)
     assert out.initial_degree[ndimage.binary_erosion(other, iterations=2)].min() >= 0.99
     around = ndimage.binary_dilation(other, iterations=6) & \
@@ -338,12 +344,7 @@ def test_parts_apart_from_the_spot_stay_unless_painted():
     # siding's groove, a cement block's sunlit face) were filled with the clean material
     # when deweathering the region (p99 |dL*| 75, 51 far from the patch); the amount moves
     # the spot, the brush reaches every part.
-    image, _, spot = plate()
-    yy, xx = np.mgrid[: SIZE[0], : SIZE[1]]
-    other = np.hypot(xx - 30, yy - 95) <= 6
-    image = np.where(other[:, :, None], image[CENTRE[1], CENTRE[0]], image).astype(np.float32)
-    roi = np.zeros(SIZE, np.float32)
-    roi[2:-2, 2:-2] = 1
+    image, spot, other, roi = second_spot()
     session = WeatheringSession(image, roi, LEAST, MOST)
     part = ndimage.binary_dilation(other, iterations=3) & (session.initial_degree >= 0.5)
     assert part.sum() >= 0.9 * other.sum()
