@@ -13,7 +13,9 @@ from patina.errors import Cancelled
 from patina.image import rgb_to_lab
 from patina.propagation.estimate import superpixel_centres
 
-NO_FUSION = patina.FusionOptions(refine=False)  # the thesis's pipeline alone
+NO_FUSION = patina.FusionOptions(refine=False)  # DeepProp alone
+# The thesis's propagation, which gives a stroke's label to similar regions anywhere.
+ANYWHERE = {"fusion": NO_FUSION, "smoothing": patina.SmoothingOptions(connected=False)}
 WHOLE = patina.LearningOptions(update="whole")  # updates retrain the whole network
 
 
@@ -75,6 +77,28 @@ def test_spatial_features_separate_objects_of_one_colour(two_squares):
     assert seg.mask(1).shape == (48, 64)
 
 
+def test_deepprop_alone_gives_regions_cut_off_from_their_strokes_to_their_neighbours(
+        two_squares):
+    # The right square, of the left's colour, has no stroke of its own: the thesis's
+    # propagation gives it the left's label; DeepProp alone (connected, the default) gives
+    # it to the background around it, as the fusion does.
+    image, strokes = two_squares
+    colors = strokes.colors[[0, 2]]
+    first = np.where(strokes.labels == 2, 1, np.where(strokes.labels == 1, -1, strokes.labels))
+    first = Scribbles(first.astype(np.int32), colors)
+    thesis = patina.Propagator(image, **ANYWHERE).fit(first).predict()
+    assert np.mean(thesis.labels[18:30, 46:58] == 0) >= 0.5
+    alone = patina.Propagator(image, fusion=NO_FUSION).fit(first).predict()
+    assert np.mean(alone.labels[18:30, 46:58] == 1) >= 0.9
+    assert np.mean(alone.labels[18:30, 6:18] == 0) >= 0.9
+    np.testing.assert_array_equal(alone.labels, np.argmax(alone.probabilities, axis=2))
+    np.testing.assert_allclose(alone.probabilities.sum(axis=2), 1.0, atol=1e-5)
+    np.testing.assert_allclose(np.sort(alone.probabilities, axis=2),
+                               np.sort(thesis.probabilities, axis=2))  # swapped, not changed
+    on = first.labels >= 0
+    assert np.all(alone.labels[on] == first.labels[on])
+
+
 def test_refined_segmentation_keeps_strokes_and_regions(two_squares):
     image, strokes = two_squares
     seg = patina.segment(image, strokes)
@@ -122,7 +146,7 @@ def test_update_trains_the_head_on_cached_features_and_learns_the_new_stroke(two
     colors = strokes.colors[[0, 2]]
     first = np.where(strokes.labels == 2, 1, np.where(strokes.labels == 1, -1, strokes.labels))
     first = first.astype(np.int32)
-    prop = patina.Propagator(image, fusion=NO_FUSION).fit(Scribbles(first, colors))
+    prop = patina.Propagator(image, **ANYWHERE).fit(Scribbles(first, colors))
     before = prop.predict()
     assert np.mean(before.labels[18:30, 46:58] == 0) >= 0.5
     extractor = [p.detach().clone() for p in prop.net.vfe.parameters()]
@@ -142,7 +166,7 @@ def test_update_trains_the_head_on_cached_features_and_learns_the_new_stroke(two
     on = more >= 0
     assert np.mean(after.labels[on] == more[on]) >= 0.95
     # The thesis's whole-network update is still there.
-    whole = patina.Propagator(image, fusion=NO_FUSION, learning=WHOLE).fit(Scribbles(first, colors))
+    whole = patina.Propagator(image, **ANYWHERE, learning=WHOLE).fit(Scribbles(first, colors))
     whole.update(Scribbles(more, colors))
     assert np.mean(whole.predict().labels[18:30, 46:58] == 1) >= 0.9
 

@@ -41,7 +41,8 @@ class EstimationOptions:
 
 @dataclass(frozen=True)
 class SmoothingOptions:
-    """The thesis's post-processing of the maps (Eq. 6.15), used without the fusion.
+    """The post-processing of the maps used without the fusion: the thesis's Eq. 6.15, then
+    the fusion's connectivity.
 
     Attributes
     ----------
@@ -49,10 +50,15 @@ class SmoothingOptions:
         Refine the estimated maps with Eq. 6.15.
     lam : float
         lambda of Eq. 6.15.
+    connected : bool
+        Give each region of a label that holds none of its strokes to its
+        neighbours' label (:mod:`.connectivity`, as the fusion does); False keeps
+        the thesis's propagation, which labels similar regions anywhere.
     """
 
     postprocess: bool = SPEC["postprocess"].default
     lam: float = SPEC["lam"].default
+    connected: bool = SPEC["connected"].default
 
     def __post_init__(self) -> None:
         check_fields(self, SPEC, STEPS["smoothing"])

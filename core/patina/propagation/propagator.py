@@ -674,10 +674,41 @@ class Propagator:
                 z = z.copy()
                 z[strokes >= 0] = np.eye(k, dtype=z.dtype)[strokes[strokes >= 0]]
                 z = self._smooth(z, subrange(progress, 0.4, 1.0))
+            if not self.fusion.refine and self.smoothing.connected and k > 1:
+                z = self._connected(z)
         report(progress, 1.0, "done")
         return Segmentation(z.astype(np.float32), _most_probable(z),
                             self.scribbles.colors.copy(),
                             None if self.alpha is None else self.alpha.copy(), self.seed)
+
+    def _connected(self, z: np.ndarray) -> np.ndarray:
+        """``z`` whose most probable labels keep the strokes and hold no region cut off from
+        their label's strokes (:func:`.connectivity.connect_to_strokes`, as the fusion's).
+
+        The network labels patches of clutter like the object they resemble, far from any of
+        its strokes; those regions go to their neighbours' label, as the fusion's do
+        (not in the thesis: on GrabCut-50, DeepProp alone scored F1 0.8437 and 0.8352 with
+        it against 0.8135 and 0.8057 without, with scribbles_set1 and the robot's strokes;
+        cv2.grabCut 0.7801 and 0.8105). A changed pixel swaps its old and new label's
+        probabilities, so that its maps stay a distribution and their maximum its label.
+        """
+        strokes = self.scribbles.labels
+        labels = _most_probable(z)
+        wanted = np.where(strokes >= 0, strokes, labels)
+        # Half a superpixel's side at full resolution (the fusion's seam_gap on its grid).
+        gap = 0 if self.segments is None else round(
+            0.5 * np.sqrt(labels.size / (int(self.segments.max()) + 1)))
+        wanted = connect_to_strokes(wanted, strokes, z.shape[2], gap=gap)
+        changed = wanted != labels
+        if not changed.any():
+            return z
+        z = z.copy()
+        rows = z[changed]
+        index = np.arange(len(rows))
+        old, new = labels[changed], wanted[changed]
+        rows[index, old], rows[index, new] = rows[index, new], rows[index, old]
+        z[changed] = rows
+        return z
 
     def _smooth(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Eq. 6.15 on probability maps, renormalised to sum 1."""

@@ -41,6 +41,10 @@ SPEC = Spec("propagator", "Edit propagation (`patina.Propagator`, `patina.segmen
               help="Refine the estimated maps with Eq. 6.15 (without the graph-cut fusion)."),
     Parameter("lam", "float", 5.0, 0.0, None, label="Post-processing weight", cli="",
               symbol="lambda, Eq. 6.15", help="Weight of the post-processing's smoothness."),
+    Parameter("connected", "bool", True, label="Connected to the strokes", cli="",
+              help="Without the fusion, give each region of a label that holds none of its "
+              "strokes to its neighbours' label, as the fusion does (off: the thesis's "
+              "propagation, which may label similar regions anywhere)."),
     # FusionOptions: the graph-cut fusion with the image's edges (not in the thesis).
     Parameter("refine", "bool", True, label="Graph-cut fusion",
               help="Fuse the network's maps with the image's edges and the labels' colours in "
@@ -77,7 +81,7 @@ SPEC = Spec("propagator", "Edit propagation (`patina.Propagator`, `patina.segmen
 #: The option class of each step of the pipeline and the parameters of :data:`SPEC` it holds
 #: (:mod:`patina.propagation.options`).
 STEPS = {"estimation": ("superpixel_fraction", "sigma_c", "sigma_s"),
-         "smoothing": ("postprocess", "lam"),
+         "smoothing": ("postprocess", "lam", "connected"),
          "fusion": ("refine", "smoothness", "colour_iterations", "grabcut_iterations",
                     "network_weight", "fusion_pixels", "encoder", "encoder_weight",
                     "encoder_size")}
