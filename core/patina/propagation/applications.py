@@ -41,8 +41,9 @@ def segment(image: object, scribbles: object, *, method: str = _METHOD, seed: in
     each label keeps only the regions connected to its own strokes
     (:mod:`patina.propagation.connectivity`: stroke each object you want), and
     the labels become soft masks through a guided filter.
-    ``fusion=FusionOptions(refine=False)`` gives the thesis's pipeline alone:
-    the maps post-processed with Eq. 6.15.
+    ``fusion=FusionOptions(refine=False)`` gives DeepProp alone: the thesis's
+    pipeline, the maps post-processed with Eq. 6.15, and the same connectivity
+    (``SmoothingOptions(connected=False)`` leaves it out).
 
     Parameters
     ----------

@@ -77,8 +77,8 @@ class FusionOptions:
         (:mod:`.colour_model`) are its data term, strokes are kept, every
         region of a label not connected to a stroke of that label goes to its
         neighbours' (:mod:`.connectivity`), and the labels are turned into soft
-        masks by a guided filter. False gives the thesis's pipeline alone
-        (:class:`SmoothingOptions`).
+        masks by a guided filter. False gives DeepProp alone, the thesis's
+        pipeline and the same connectivity (:class:`SmoothingOptions`).
     smoothness : float
         The graph cut's weight of a label change across an edge of no contrast.
     colour_iterations : int

@@ -48,7 +48,8 @@ SPEC = Spec("propagator", "Edit propagation (`patina.Propagator`, `patina.segmen
     # FusionOptions: the graph-cut fusion with the image's edges (not in the thesis).
     Parameter("refine", "bool", True, label="Graph-cut fusion",
               help="Fuse the network's maps with the image's edges and the labels' colours in "
-              "a graph cut (not in the thesis; off: the thesis's pipeline alone)."),
+              "a graph cut (not in the thesis; off: DeepProp alone, the thesis's pipeline and "
+              "the connectivity to the strokes)."),
     Parameter("smoothness", "float", 40.0, 0.0, None, label="Cut smoothness", cli="",
               help="The graph cut's weight of a label change across an edge of no contrast."),
     Parameter("colour_iterations", "int", 2, 0, None, label="Colour iterations", cli="",
