@@ -115,8 +115,8 @@ def test_editing_a_spec_changes_the_core_the_cli_the_jobs_and_the_docs(tmp_path)
           '_METHOD = Parameter("method", "choice", "ip",')
     _edit(propagation, '"exposure", "float", 0.0, -10.0, 10.0,',
           '"exposure", "float", 0.0, -20.0, 20.0,')
-    _edit(propagation, "(not in the thesis; off: the thesis's pipeline alone)",
-          "(not in the thesis; off: the thesis's own pipeline)")
+    _edit(propagation, "(not in the thesis; off: DeepProp alone, the thesis's pipeline and ",
+          "(not in the thesis; off: DeepProp alone, the thesis's own pipeline and ")
     _edit(propagation, '"smoothness", "float", 40.0,', '"smoothness", "float", 50.0,')
     _edit(propagation, '"max_steps", "int", 100,', '"max_steps", "int", 120,')
     weathering = core / "patina/specs/weathering.py"
@@ -159,7 +159,7 @@ def test_editing_a_spec_changes_the_core_the_cli_the_jobs_and_the_docs(tmp_path)
     assert (before["exposure"]["core_accepts_15"], after["exposure"]["core_accepts_15"]) == \
         (False, True)
     assert "| 0 | [-20, 20] | EV |" in after["docs"]
-    assert "thesis's pipeline alone" in before["refine_cli"]
+    assert "thesis's pipeline and" in before["refine_cli"]
     assert "thesis's own pipeline" in after["refine_cli"]
     assert "thesis's own pipeline" in after["docs"]
     assert (before["core_fusion"], after["core_fusion"]) == (40.0, 50.0)
