@@ -687,7 +687,7 @@ class Propagator:
 
         The network labels patches of clutter like the object they resemble, far from any of
         its strokes; those regions go to their neighbours' label, as the fusion's do
-        (not in the thesis: on GrabCut-50, DeepProp alone scored F1 0.8437 and 0.8352 with
+        (not in the thesis: on GrabCut-50, DeepProp alone scored F1 0.8438 and 0.8352 with
         it against 0.8135 and 0.8057 without, with scribbles_set1 and the robot's strokes;
         cv2.grabCut 0.7801 and 0.8105). A changed pixel swaps its old and new label's
         probabilities, so that its maps stay a distribution and their maximum its label.

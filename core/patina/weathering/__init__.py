@@ -54,7 +54,8 @@ def weather(image: object, roi: object, least: object, most: object, *,
         Weathering time; 0 returns the input, 1 fully weathers every pixel
         where K_w = 1.
     brush : (H, W) array_like in [0, 1], optional
-        Painted weathering factor K_w (white = full speed); default 1.
+        Painted weathering factor K_w (white = full speed); default 1 (see
+        :meth:`WeatheringSession.set_amount` for a surface of two materials).
     geometric_details : bool
         False gives Bandeira and Walter's reflectance-only result.
     sample_rect, params, seed, progress

@@ -531,8 +531,8 @@ class WeatheringSession:
         brush : (H, W) array_like in [0, 1], optional
             A painted K_w per pixel (white = full speed); default 1 everywhere
             but, on a surface of two materials, 0 on the parts read as the
-            weathered material that are not connected to the most-weathered
-            spot (they stay as they are).
+            weathered material apart from the most-weathered spot's (they
+            stay as they are).
 
         Returns
         -------
