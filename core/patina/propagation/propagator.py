@@ -321,9 +321,13 @@ class Propagator:
         """The fusion's connectivity gap (:mod:`.connectivity`): half a superpixel's side on
         the fusion's grid, so seams narrower than a superpixel cut no region off (0 without
         superpixels)."""
+        return self._half_superpixel(int(np.prod(self.graph.shape)))
+
+    def _half_superpixel(self, pixels: int) -> int:
+        """Half a superpixel's side on a grid of ``pixels`` (0 without superpixels)."""
         if self.segments is None:
             return 0
-        return round(0.5 * np.sqrt(np.prod(self.graph.shape) / (int(self.segments.max()) + 1)))
+        return round(0.5 * np.sqrt(pixels / (int(self.segments.max()) + 1)))
 
     @property
     def embedding(self) -> mobile_sam.Embedding | None:
@@ -674,16 +678,18 @@ class Propagator:
                 z = z.copy()
                 z[strokes >= 0] = np.eye(k, dtype=z.dtype)[strokes[strokes >= 0]]
                 z = self._smooth(z, subrange(progress, 0.4, 1.0))
+            labels = _most_probable(z)
             if not self.fusion.refine and self.smoothing.connected and k > 1:
-                z = self._connected(z)
+                z, labels = self._connected(z, labels)
         report(progress, 1.0, "done")
-        return Segmentation(z.astype(np.float32), _most_probable(z),
+        return Segmentation(z.astype(np.float32), labels,
                             self.scribbles.colors.copy(),
                             None if self.alpha is None else self.alpha.copy(), self.seed)
 
-    def _connected(self, z: np.ndarray) -> np.ndarray:
-        """``z`` whose most probable labels keep the strokes and hold no region cut off from
-        their label's strokes (:func:`.connectivity.connect_to_strokes`, as the fusion's).
+    def _connected(self, z: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``z`` (and its most probable ``labels``) whose labels keep the strokes and hold no
+        region cut off from their label's strokes (:func:`.connectivity.connect_to_strokes`,
+        as the fusion's).
 
         The network labels patches of clutter like the object they resemble, far from any of
         its strokes; those regions go to their neighbours' label, as the fusion's do
@@ -693,22 +699,20 @@ class Propagator:
         probabilities, so that its maps stay a distribution and their maximum its label.
         """
         strokes = self.scribbles.labels
-        labels = _most_probable(z)
         wanted = np.where(strokes >= 0, strokes, labels)
-        # Half a superpixel's side at full resolution (the fusion's seam_gap on its grid).
-        gap = 0 if self.segments is None else round(
-            0.5 * np.sqrt(labels.size / (int(self.segments.max()) + 1)))
-        wanted = connect_to_strokes(wanted, strokes, z.shape[2], gap=gap)
+        # The fusion's seam_gap, at full resolution.
+        wanted = connect_to_strokes(wanted, strokes, z.shape[2],
+                                    gap=self._half_superpixel(labels.size))
         changed = wanted != labels
         if not changed.any():
-            return z
+            return z, labels
         z = z.copy()
         rows = z[changed]
         index = np.arange(len(rows))
         old, new = labels[changed], wanted[changed]
         rows[index, old], rows[index, new] = rows[index, new], rows[index, old]
         z[changed] = rows
-        return z
+        return z, _most_probable(z)
 
     def _smooth(self, z: np.ndarray, progress: Progress) -> np.ndarray:
         """Eq. 6.15 on probability maps, renormalised to sum 1."""

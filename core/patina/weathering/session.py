@@ -106,7 +106,13 @@ class _Material:
     least: tuple[float, float]          # sample centres (x, y) in window coordinates
     most: tuple[float, float]
     two_materials: bool                 # the degree is the material's (material_degree)
-    apart: np.ndarray                   # (h, w) bool: read as weathered, not the spot's part
+    spot: np.ndarray                    # the degree on the spot's part (_from_the_spot), two
+    #                                     materials; the degree itself otherwise
+
+    @property
+    def apart(self) -> np.ndarray:
+        """(h, w) bool: the pixels read as weathered that are not the spot's part."""
+        return _apart(self.degree, self.spot)
 
     @property
     def chroma(self) -> np.ndarray:
@@ -166,6 +172,11 @@ def _from_the_spot(degree: np.ndarray, spot: tuple[float, float]) -> np.ndarray:
     return np.where(own, degree, 0.0).astype(np.float32)
 
 
+def _apart(degree: np.ndarray, spot: np.ndarray) -> np.ndarray:
+    """The pixels read as weathered (degree >= 0.5) off the spot's part (``spot`` < 0.5)."""
+    return (degree >= 0.5) & (spot < 0.5)
+
+
 def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
              params: WeatheringParameters, details: bool, names: tuple[str, str, str],
              progress: Progress, materials: bool = True) -> _Material:
@@ -182,7 +193,6 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     lab = rgb_to_lab(crop)
     report(progress, 0.0, "degree map")
     two_materials = False
-    apart = np.zeros(region.shape, bool)
     if least is None:  # a target without samples: all of it is unweathered (§4.3)
         degree = np.zeros(region.shape, np.float32)
         least_px = most_px = region_for_map = region
@@ -199,11 +209,11 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
         if materials:
             degree, two_materials = material_degree(lab, degree, region, (least_px, most_px),
                                                     luminance_weight=params.luminance_weight)
-        if two_materials:  # every pixel is of one material or of the boundary between them
-            # ... but the weathered material is the spot's: parts read as it elsewhere (a
-            # sunlit face as light as the grime) brightened W_l(1) by 4 L* (issue 21).
-            apart = (degree >= 0.5) & (_from_the_spot(degree, _centre(most_px)) < 0.5)
-            region_for_map = region & ~apart
+    spot = _from_the_spot(degree, _centre(most_px)) if two_materials else degree
+    if two_materials:  # every pixel is of one material or of the boundary between them
+        # ... but the weathered material is the spot's: parts read as it elsewhere (a
+        # sunlit face as light as the grime) brightened W_l(1) by 4 L* (issue 21).
+        region_for_map = region & ~_apart(degree, spot)
     appearance = AppearanceMap.build(lab, degree, region_for_map, params.bins,
                                      robust=two_materials)
     reflectance = appearance.lookup(degree)
@@ -223,7 +233,7 @@ def _analyse(rgb: np.ndarray, roi: np.ndarray, least: object, most: object,
     weight = np.where(region, roi[y0:y1, x0:x1], 0).astype(np.float32)
     return _Material((y0, y1, x0, x1), crop, lab, region, weight, degree, appearance,
                      reflectance, shading, coarse, fine, _centre(least_px), _centre(most_px),
-                     two_materials, apart)
+                     two_materials, spot)
 
 
 
@@ -363,10 +373,12 @@ class WeatheringSession:
         region = target.region
         spread = max(1.0, self.params.spread / 100 * max(region.shape))
         self._front = self.blend = target.two_materials and not self.transfer
-        self._still = (~target.apart).astype(np.float32) if self._front and target.apart.any() \
-            else 1.0
+        apart = target.apart
+        self._still = (~apart).astype(np.float32) if self._front and apart.any() else 1.0
         high = FRONT_RATE_HIGH if self._front else RATE_HIGH
-        seeds = _from_the_spot(self.start, target.most) if self._front else self.start
+        # Two materials grow from the spot's part alone (_from_the_spot).
+        seeds = np.where(region, target.spot, 0).astype(np.float32) if self._front \
+            else self.start
         self._rate = {True: growth_rate(seeds, region, spread, high=high),
                       False: growth_rate(1.0 - self.start, region, spread, high=high)}
         self.degree = self.start.copy()
